@@ -15,6 +15,9 @@ COMMAND_MODULES = (
     "fmu_rotor.cli",
     "orchestrator.commands",
     "orchestrator.run_command",
+    "orchestrator.analysis_command",   # analyze, report (issue 6)
+    "orchestrator.study_command",      # study (issue 7)
+    "orchestrator.ssp_command",        # ssp export / import (issue 8)
 )
 
 
