@@ -1,4 +1,5 @@
-"""``frb-cosim modal`` and ``frb-cosim campbell`` subcommands (linear rotor analysis)."""
+"""``frb-cosim modal``, ``frb-cosim campbell`` and ``frb-cosim stability`` subcommands (linear
+rotor analysis; ``stability``: rotor in its floating ring bearings, docs/linear_stability.md)."""
 from __future__ import annotations
 
 import json
@@ -85,6 +86,86 @@ def cmd_campbell(args) -> int:
     return 0
 
 
+def _speed_grid(text, top: float):
+    """--speeds: 'a,b,c' or 'START:STOP:N' (rad/s); default 40 speeds from top/40 to top."""
+    import numpy as np
+
+    if text is None:
+        if not top > 0:
+            raise ValueError("the rotor's run-up has no end speed: give --speeds (rad/s)")
+        return np.linspace(top / 40.0, top, 40)
+    if ":" in str(text):
+        parts = str(text).split(":")
+        if len(parts) != 3:
+            raise ValueError(f"--speeds: '{text}' must be START:STOP:N (rad/s) or a comma list")
+        try:
+            a, b = float(parts[0]), float(parts[1])
+        except ValueError:
+            raise ValueError(f"--speeds: '{text}': START and STOP must be numbers (rad/s)") from None
+        n = _positive_int(parts[2], "--speeds N")
+        if not (math.isfinite(a) and math.isfinite(b) and 0 < a < b) and not (n == 1 and 0 < a):
+            raise ValueError(f"--speeds: '{text}' needs 0 < START < STOP (rad/s)")
+        return np.linspace(a, b, n)
+    return np.array(_speeds(text))
+
+
+def cmd_stability(args) -> int:
+    from orchestrator.system_file import DEFAULT_SYSTEM_FILE, load_system_file
+
+    from .stability_map import (STANDARD_GRAVITY, plot_stability_map, stability_map,
+                                system_stability_inputs)
+
+    path = Path(args.system_file) if args.system_file else DEFAULT_SYSTEM_FILE
+    system = load_system_file(path)
+    definition, bearings, top = system_stability_inputs(system)
+    speeds = _speed_grid(args.speeds, top)
+    n = _positive_int(args.modes, "--modes")
+    if args.gravity is not None:
+        g = float(args.gravity)
+    elif definition.gravity.enabled:
+        gx, gy = definition.gravity.vector
+        if gx != 0.0 or gy > 0.0:
+            raise ValueError(f"the rotor file's gravity {definition.gravity.vector} is not along -y; "
+                             f"give --gravity")
+        g = -gy
+    else:
+        g = STANDARD_GRAVITY
+    if not (math.isfinite(g) and g >= 0.0):
+        raise ValueError(f"--gravity must be a finite number >= 0 m/s^2, got {args.gravity!r}")
+    smap = stability_map(definition, bearings, speeds, gravity=g, n_modes=n)
+    out = Path(args.out) if args.out else Path("results") / (path.stem + "_stability")
+    out.mkdir(parents=True, exist_ok=True)
+    doc = smap.as_dict()
+    doc["system_file"] = str(path)
+    with open(out / "stability.json", "w", encoding="utf-8") as fh:
+        json.dump(doc, fh, indent=1)
+    if not args.no_plot:
+        for ext in (".png", ".pdf"):
+            plot_stability_map(smap, out / ("stability_map" + ext), n)
+    print(f"stability map: {path.name}, {len(speeds)} speeds "
+          f"{speeds[0] * 30 / math.pi:.0f} .. {speeds[-1] * 30 / math.pi:.0f} rpm, g = {g:g} m/s^2")
+    for st, load in smap.loads.items():
+        print(f"  static load on {st}: ({load[0]:.4g}, {load[1]:.4g}) N")
+    if smap.threshold is None:
+        print("  stable over the whole speed range")
+    else:
+        m = smap.threshold_mode
+        what = "" if m is None else (f" ({m.whirl} mode, {m.frequency_hz:.1f} Hz, whirl ratio "
+                                     f"{m.whirl_ratio:.3f})")
+        if smap.unstable_from_start:
+            print(f"  unstable already at the lowest speed {smap.threshold * 30 / math.pi:.0f} rpm{what}")
+        else:
+            print(f"  threshold of instability {smap.threshold * 30 / math.pi:.0f} rpm "
+                  f"({smap.threshold:.1f} rad/s){what}")
+    last = smap.points[-1]
+    unstable = [m for m in last.modes if m.log_dec < 0]
+    print(f"  at {last.speed * 30 / math.pi:.0f} rpm: {len(unstable)} of the first {n} modes unstable"
+          + "".join(f"; {m.frequency_hz:.1f} Hz ratio {m.whirl_ratio:.3f} log dec {m.log_dec:.3f}"
+                    for m in unstable))
+    print(f"wrote {out / 'stability.json'}" + ("" if args.no_plot else f", {out / 'stability_map.png'}"))
+    return 0
+
+
 def register(subparsers) -> None:
     p = subparsers.add_parser("modal", help="natural frequencies, whirl and log. decrement of a rotor file")
     p.add_argument("rotor_file", metavar="ROTOR_FILE")
@@ -101,3 +182,23 @@ def register(subparsers) -> None:
     c.add_argument("--points", default=41, help="number of speeds (default 41)")
     c.add_argument("--modes", default=8, help="number of modes (default 8)")
     c.set_defaults(func=cmd_campbell)
+
+    st = subparsers.add_parser(
+        "stability", help="stability map of a system: log decrement of the first modes vs speed",
+        description="Linearize each floating ring bearing of the system about its static equilibrium "
+                    "(ring speed from the torque balance, static load = rotor weight share), couple the "
+                    "films and rings to the rotor's FE model and compute eigenvalues, log decrements "
+                    "and the threshold of instability at each speed (docs/linear_stability.md).")
+    st.add_argument("system_file", nargs="?", default=None, metavar="SYSTEM_FILE",
+                    help="system file (default: the embedded default turbocharger system)")
+    st.add_argument("--speeds", default=None,
+                    help="speeds in rad/s: comma list or START:STOP:N (default: 40 speeds up to the "
+                         "run-up end speed)")
+    st.add_argument("--gravity", default=None, type=float, metavar="G",
+                    help="gravity along -y in m/s^2 for the static loads (default: the rotor file's, "
+                         "else 9.80665; 0 = unloaded, concentric films)")
+    st.add_argument("--modes", default=6, help="number of modes reported per speed (default 6)")
+    st.add_argument("--out", default=None, metavar="DIR",
+                    help="output directory (default: results/<system name>_stability)")
+    st.add_argument("--no-plot", action="store_true", help="write only stability.json")
+    st.set_defaults(func=cmd_stability)
