@@ -68,7 +68,7 @@ def cmd_study(args) -> int:
         print(f"{study.title}: {len(design)} runs ({study.sampling.method}); system {study.system_path}")
         print("run_id         " + "  ".join(names))
         for values in design:
-            print(f"{run_id(values)}  " + "  ".join(f"{values[n]!r:>{max(len(n), 8)}}" for n in names))
+            print(f"{run_id(values)}  " + "  ".join(f"{_fmt(values[n]):>{max(len(n), 10)}}" for n in names))
         return 0
     if args.workers is not None and args.workers < 1:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")
@@ -99,3 +99,7 @@ def _analyze(out: Path, **kw) -> int:
     if res["files"]:
         print("files:      " + ", ".join(str(Path(f).relative_to(out)) for f in res["files"]))
     return 0
+
+
+def _fmt(v) -> str:
+    return f"{v:.6g}" if isinstance(v, float) else repr(v)

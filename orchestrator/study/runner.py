@@ -148,30 +148,31 @@ def check_parameters(study: StudyDefinition, paths: dict) -> None:
     from fmpy import read_model_description
 
     mds = {}
-    for p in study.parameters:
-        values = list(p.levels) if p.levels is not None else [p.lo, p.hi]
-        for t in p.targets:
-            where = f"target {t.text!r} of [parameters.\"{p.name}\"]"
-            if t.component not in mds:
-                mds[t.component] = {v.name: v for v in read_model_description(str(paths[t.component])).modelVariables}
-            var = mds[t.component].get(t.parameter)
-            if var is None or var.causality != "parameter":
-                names = [v.name for v in mds[t.component].values() if v.causality == "parameter"]
-                raise ValueError(f"{where}: {t.parameter!r} is not a parameter of component {t.component!r}; "
-                                 f"its parameters: {', '.join(names)}")
-            if t.file_path:
-                if var.type != "String":
-                    raise ValueError(f"{where}: {t.parameter!r} is not a String (file) parameter")
-                continue
-            for v in values:
-                ok = {"Real": not isinstance(v, (bool, str)),
-                      "Integer": isinstance(v, int) and not isinstance(v, bool),
-                      "Enumeration": isinstance(v, int) and not isinstance(v, bool),
-                      "Boolean": isinstance(v, bool), "String": isinstance(v, str)}.get(var.type, False)
-                if not ok:
-                    hint = " (give levels = [...] of integers)" if var.type == "Integer" and p.levels is None else ""
-                    raise ValueError(f"{where}: the FMU declares {t.parameter!r} as {var.type}, the study gives "
-                                     f"{v!r}{hint}")
+    checks = [(f"target {t.text!r} of [parameters.\"{p.name}\"]", t,
+               list(p.levels) if p.levels is not None else [p.lo, p.hi], p.levels is None)
+              for p in study.parameters for t in p.targets]
+    checks += [(f"[fixed] entry {t.text!r}", t, [v], False) for t, v in study.fixed]
+    for where, t, values, is_range in checks:
+        if t.component not in mds:
+            mds[t.component] = {v.name: v for v in read_model_description(str(paths[t.component])).modelVariables}
+        var = mds[t.component].get(t.parameter)
+        if var is None or var.causality != "parameter":
+            names = [v.name for v in mds[t.component].values() if v.causality == "parameter"]
+            raise ValueError(f"{where}: {t.parameter!r} is not a parameter of component {t.component!r}; "
+                             f"its parameters: {', '.join(names)}")
+        if t.file_path:
+            if var.type != "String":
+                raise ValueError(f"{where}: {t.parameter!r} is not a String (file) parameter")
+            continue
+        for v in values:
+            ok = {"Real": not isinstance(v, (bool, str)),
+                  "Integer": isinstance(v, int) and not isinstance(v, bool),
+                  "Enumeration": isinstance(v, int) and not isinstance(v, bool),
+                  "Boolean": isinstance(v, bool), "String": isinstance(v, str)}.get(var.type, False)
+            if not ok:
+                hint = " (give levels = [...] of integers)" if var.type == "Integer" and is_range else ""
+                raise ValueError(f"{where}: the FMU declares {t.parameter!r} as {var.type}, the study gives "
+                                 f"{v!r}{hint}")
 
 
 def _prepare_out(study: StudyDefinition, out: Path) -> dict:
@@ -272,7 +273,7 @@ def make_client(scheduler: str | None = None, workers: int | None = None):
     n = workers if workers is not None else (os.cpu_count() or 1)
     if isinstance(n, bool) or not isinstance(n, int) or n < 1:
         raise ValueError(f"--workers must be an integer >= 1, got {workers!r}")
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
                            silence_logs=40)
     return Client(cluster), cluster
 
@@ -315,6 +316,9 @@ def run_study(study: StudyDefinition, out_dir, *, scheduler: str | None = None, 
         cluster = None
         if own:
             client, cluster = make_client(scheduler, workers)
+            if progress:
+                print(f"dask: {len(client.scheduler_info().get('workers', {}))} workers, dashboard "
+                      f"{client.dashboard_link}", file=sys.stderr)
         try:
             executed = _run_pending(client, specs, records, out, design, meta, n_skipped, progress)
         finally:

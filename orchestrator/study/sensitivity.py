@@ -94,6 +94,8 @@ def redundancy_sensitivity(v: np.ndarray, r: np.ndarray, variables=None, respons
     responses = list(responses) if responses is not None else [f"R{i + 1}" for i in range(r.shape[1])]
     if len(variables) != m or len(responses) != r.shape[1]:
         raise ValueError("names do not match the matrix shapes")
+    if not (np.all(np.isfinite(v)) and np.all(np.isfinite(r))):
+        raise ValueError("variables and responses must be finite (drop runs with missing responses first)")
     rs, keep = scale_responses(r, response_scaling)
     kept = [n for n, k in zip(responses, keep) if k]
     dropped = [n for n, k in zip(responses, keep) if not k]

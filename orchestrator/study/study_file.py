@@ -11,6 +11,7 @@ A study file is TOML (documented in docs/study_file.md). :func:`load_study_file`
   ``"component.parameter"`` or a value inside a TOML file that a ``*_file`` parameter names,
   ``"component.file_parameter:path.to[0].key"`` (e.g. ``"rotor.rotor_file:unbalance[0].magnitude"``:
   the study writes a modified copy of the rotor file per run);
+* ``[fixed]``: ``"component.parameter" = value`` set in every run (e.g. a viscosity model);
 * ``[sampling]``: ``method = "full_factorial" | "latin_hypercube" | "monte_carlo"``,
   ``n_samples``, ``seed``, ``levels``;
 * ``responses``: names of ``frb-cosim analyze`` responses (docs of orchestrator.runup_analysis);
@@ -46,7 +47,7 @@ SCALES = ("linear", "log")
 STUDY_OUTPUT_INTERVAL_S = 1.0e-4
 
 #: Responses of ``frb-cosim analyze`` (docs/analysis contract). ``<b>`` is a bearing component.
-RANGE_KINDS = ("Sub1", "Sub2", "Sub3", "TotalInstability")
+from orchestrator.runup_analysis import SUB_KINDS as RANGE_KINDS  # noqa: E402 - Sub1, Sub2, Sub3, TotalInstability
 RANGE_RESPONSES = ("amplitude_m", "duration_s", "onset_speed_hz", "end_speed_hz")
 GLOBAL_RESPONSES = ("synchronous.amplitude_m", "eps_max", "h_min_m", "power_loss_max_W", "power_loss_mean_W")
 BEARING_RESPONSES = ("eps_max.<b>.inner", "eps_max.<b>.outer", "h_min_m.<b>.inner", "h_min_m.<b>.outer",
@@ -57,7 +58,7 @@ DEFAULT_RESPONSES = ("Sub1.amplitude_m", "Sub2.amplitude_m", "Sub3.amplitude_m",
                      "Sub1.duration_s", "Sub2.duration_s", "Sub3.duration_s", "eps_max", "h_min_m",
                      "ring_speed_ratio.<b>", "power_loss_max_W")
 
-_TOP = ("title", "system", "responses", "parameters", "sampling", "simulation", "analysis", "run")
+_TOP = ("title", "system", "responses", "parameters", "fixed", "sampling", "simulation", "analysis", "run")
 _PARAM = ("range", "levels", "scale", "n_levels", "targets")
 _SAMPLING = ("method", "n_samples", "seed", "levels")
 _SIM = ("stop_time", "macro_step", "output_interval")
@@ -160,6 +161,7 @@ class StudyDefinition:
     simulation: dict                    # stop_time, macro_step, output_interval actually used
     analysis: dict = field(default_factory=dict)
     timeout_s: float | None = None
+    fixed: tuple = ()                   # (Target, value) set in every run
 
     @property
     def parameter_names(self) -> list[str]:
@@ -179,7 +181,8 @@ class StudyDefinition:
         responses are not in it, so a grown design or another response list reuses the runs."""
         doc = {"system_text": self.system.source_text, "system_path": str(self.system_path),
                "simulation": self.simulation, "analysis": self.analysis,
-               "targets": {p.name: [t.text for t in p.targets] for p in self.parameters}}
+               "targets": {p.name: [t.text for t in p.targets] for p in self.parameters},
+               "fixed": {t.text: v for t, v in self.fixed}}
         return hashlib.sha256(json.dumps(doc, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
@@ -335,6 +338,23 @@ def load_study_text(text: str, name: str = "<string>", base_dir=None, _path=None
             raise ValueError(f"[parameters.\"{owner}\"] edits {t.split(':')[0]} while "
                              f"[parameters.\"{seen_targets[t.split(':')[0]]}\"] replaces it")
 
+    # ---- fixed values
+    fdoc = doc.get("fixed", {})
+    if not isinstance(fdoc, dict):
+        raise ValueError("fixed in the study file must be a table ([fixed], \"component.parameter\" = value)")
+    fixed = []
+    for key, v in _flatten(fdoc).items():
+        where = f"[fixed] entry {key!r}"
+        if isinstance(v, float) and not math.isfinite(v) or not isinstance(v, (bool, int, float, str)):
+            raise ValueError(f"{where} must be a finite number, a boolean or a string, got {v!r}")
+        t = _target(key, where, system)
+        if t.text in seen_targets:
+            raise ValueError(f"{where} is also varied by [parameters.\"{seen_targets[t.text]}\"]")
+        if t.file_path and not _is_number(v):
+            raise ValueError(f"{where} is a value in a file; it takes a number, got {v!r}")
+        seen_targets[t.text] = "[fixed]"
+        fixed.append((t, v))
+
     # ---- sampling
     sdoc = doc.get("sampling")
     if not isinstance(sdoc, dict):
@@ -352,15 +372,15 @@ def load_study_text(text: str, name: str = "<string>", base_dir=None, _path=None
         if n_samples is not None:
             raise ValueError("n_samples in [sampling] does not apply to full_factorial (the number of runs is "
                              "the product of the levels)")
-        fixed = []
+        with_levels = []
         for p in parameters:
             if p.levels is None and p.n_levels is None:
                 if levels is None:
                     raise ValueError(f"[parameters.\"{p.name}\"] has a range: a full factorial needs n_levels "
                                      f"there or levels in [sampling]")
                 p = _replace(p, n_levels=levels)
-            fixed.append(p)
-        parameters = fixed
+            with_levels.append(p)
+        parameters = with_levels
     else:
         if n_samples is None:
             raise ValueError(f"n_samples in [sampling] is required for {method}")
@@ -393,6 +413,12 @@ def load_study_text(text: str, name: str = "<string>", base_dir=None, _path=None
     adoc = doc.get("analysis", {})
     if not isinstance(adoc, dict):
         raise ValueError("analysis in the study file must be a table ([analysis], options of analyze())")
+    from orchestrator.runup_analysis import options_from
+
+    try:
+        options_from(**adoc)
+    except (ValueError, TypeError) as exc:
+        raise ValueError(f"[analysis]: {exc}") from None
     rundoc = doc.get("run", {})
     if not isinstance(rundoc, dict):
         raise ValueError("run in the study file must be a table ([run])")
@@ -403,9 +429,21 @@ def load_study_text(text: str, name: str = "<string>", base_dir=None, _path=None
 
     study = StudyDefinition(_path, text, title or system.title, system, Path(system_path), tuple(parameters),
                             sampling, tuple(responses), sim, dict(adoc),
-                            None if timeout is None else float(timeout))
+                            None if timeout is None else float(timeout), tuple(fixed))
     study.design()  # sampling errors now, not at run time
     return study
+
+
+def _flatten(d: dict, prefix: str = "") -> dict:
+    """Unquoted dotted keys arrive as nested tables: back to "a.b.c" names."""
+    out = {}
+    for k, v in d.items():
+        name = f"{prefix}{k}"
+        if isinstance(v, dict):
+            out.update(_flatten(v, name + "."))
+        else:
+            out[name] = v
+    return out
 
 
 def _parameter_tables(pdoc: dict) -> dict:
@@ -567,27 +605,28 @@ def _canon(v):
 # ------------------------------------------------------------------------------------ one run's system
 
 def apply_values(study: StudyDefinition, values: dict, run_dir) -> tuple[SystemDefinition, dict]:
-    """The system definition of one run: the study's simulation settings, each parameter's targets
-    set to its value; edited files (``file_parameter:path`` targets) are written into ``run_dir``
+    """The system definition of one run: the study's simulation settings, the [fixed] values, each
+    parameter's targets set to its value; edited files (``file_parameter:path`` targets) are written into ``run_dir``
     and their parameters point there. Returns (definition, {written file: base file})."""
     import dataclasses
 
     d = study.system
     comps = {n: dataclasses.replace(c, parameters=dict(c.parameters)) for n, c in d.components.items()}
     edits: dict[tuple, dict] = {}
+    assignments = list(study.fixed)
     for p in study.parameters:
         if p.name not in values:
             raise ValueError(f"no value for parameter {p.name!r}")
-        v = values[p.name]
-        for t in p.targets:
-            if t.file_path:
-                key = (t.component, t.parameter)
-                if key not in edits:
-                    edits[key] = {"base": t.base_file,
-                                  "doc": tomllib.loads(Path(t.base_file).read_text(encoding="utf-8"))}
-                set_path(edits[key]["doc"], t.file_path, v)
-            else:
-                comps[t.component].parameters[t.parameter] = v
+        assignments += [(t, values[p.name]) for t in p.targets]
+    for t, v in assignments:
+        if t.file_path:
+            key = (t.component, t.parameter)
+            if key not in edits:
+                edits[key] = {"base": t.base_file,
+                              "doc": tomllib.loads(Path(t.base_file).read_text(encoding="utf-8"))}
+            set_path(edits[key]["doc"], t.file_path, v)
+        else:
+            comps[t.component].parameters[t.parameter] = v
     written = {}
     run_dir = Path(run_dir)
     for (comp, param), e in edits.items():
