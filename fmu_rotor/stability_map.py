@@ -132,10 +132,33 @@ def static_journal_loads(definition: RotorDefinition, gravity: float = STANDARD_
 
 
 # ---------------------------------------------------------------------------------- system
-def _system_matrices(model: ReducedModel, speed: float, coeffs: list, films: list):
-    """M, C, K of rotor + rings at ``speed``; ``coeffs[s]`` BearingCoefficients per station."""
+@dataclass(frozen=True)
+class LinearBearing:
+    """Linear model of one bearing station: the inner film (K_inner, C_inner: 2 x 2, N/m and
+    N s/m, force on the journal ``-K d - C d_dot`` with d = journal - ring) and, for a floating
+    ring, the ring mass m_ring [kg] on the outer film (K_outer, C_outer: ring - housing).
+    ``m_ring = None``: the inner film acts between the journal and the housing (plain bearing)."""
+
+    K_inner: np.ndarray
+    C_inner: np.ndarray
+    m_ring: float | None = None
+    K_outer: np.ndarray | None = None
+    C_outer: np.ndarray | None = None
+
+    @classmethod
+    def from_coefficients(cls, bc, m_ring: float) -> "LinearBearing":
+        if bc.outer is None:
+            return cls(bc.inner.K, bc.inner.C)
+        return cls(bc.inner.K, bc.inner.C, float(m_ring), bc.outer.K, bc.outer.C)
+
+
+def system_matrices(model: ReducedModel, speed: float, bearings: list):
+    """M, C, K of rotor + rings at ``speed`` [rad/s] (rotor C includes Omega G; the rotor file's
+    own [[bearing]] coefficients are not used) and the ring DOF indices per station."""
     n = model.ndof
-    n_ring = sum(0 if c.outer is None else 2 for c in coeffs)
+    if len(bearings) != model.station_idx.shape[0]:
+        raise ValueError(f"{len(bearings)} linear bearings for {model.station_idx.shape[0]} stations")
+    n_ring = sum(0 if b.m_ring is None else 2 for b in bearings)
     N = n + n_ring
     M = np.zeros((N, N))
     C = np.zeros((N, N))
@@ -145,26 +168,34 @@ def _system_matrices(model: ReducedModel, speed: float, coeffs: list, films: lis
     K[:n, :n] = model.K
     rings = []
     r0 = n
-    for st, (bc, fm) in enumerate(zip(coeffs, films)):
+    for st, b in enumerate(bearings):
         j = model.station_idx[st]
         ji = np.ix_(j, j)
-        K[ji] += bc.inner.K
-        C[ji] += bc.inner.C
-        if bc.outer is None:
+        K[ji] += b.K_inner
+        C[ji] += b.C_inner
+        if b.m_ring is None:
             rings.append(None)
             continue
         r = np.array([r0, r0 + 1])
         r0 += 2
         rings.append(r)
         ri, jr, rj = np.ix_(r, r), np.ix_(j, r), np.ix_(r, j)
-        M[ri] += fm.m_ring * np.eye(2)
-        K[jr] -= bc.inner.K
-        K[rj] -= bc.inner.K
-        K[ri] += bc.inner.K + bc.outer.K
-        C[jr] -= bc.inner.C
-        C[rj] -= bc.inner.C
-        C[ri] += bc.inner.C + bc.outer.C
+        M[ri] += b.m_ring * np.eye(2)
+        K[jr] -= b.K_inner
+        K[rj] -= b.K_inner
+        K[ri] += b.K_inner + b.K_outer
+        C[jr] -= b.C_inner
+        C[rj] -= b.C_inner
+        C[ri] += b.C_inner + b.C_outer
     return M, C, K, rings
+
+
+def system_modes(model: ReducedModel, speed: float, bearings: list, n_modes: int | None = None):
+    """(all eigenvalues [1/s], first ``n_modes`` oscillating StabilityMode by rising |lambda|)
+    of rotor + linear bearings at ``speed`` [rad/s]."""
+    M, C, K, rings = system_matrices(model, speed, bearings)
+    lam, vec = _eigen(M, C, K)
+    return lam, _modes(model, speed, lam, vec, rings, n_modes if n_modes is not None else lam.size)
 
 
 def _eigen(M, C, K):
@@ -232,13 +263,16 @@ class _Analysis:
         self.n_modes = n_modes
         self.step = step
 
+    def _linear(self, coeffs):
+        return [LinearBearing.from_coefficients(bc, fm.m_ring) for bc, fm in zip(coeffs, self.films)]
+
     def point(self, speed, with_modes=True):
         speed = float(speed)
         coeffs = []
         for load, fm in zip(self.loads, self.films):
             eq = bearing_equilibrium(fm, speed, load, ring_gravity=(0.0, -self.gravity))
             coeffs.append(bearing_coefficients(fm, eq, self.step))
-        M, C, K, rings = _system_matrices(self.model, speed, coeffs, self.films)
+        M, C, K, rings = system_matrices(self.model, speed, self._linear(coeffs))
         lam, vec = _eigen(M, C, K)
         max_re = float(lam.real.max())
         modes = _modes(self.model, speed, lam, vec, rings, self.n_modes) if with_modes else []
@@ -249,7 +283,7 @@ class _Analysis:
         """The mode with the largest real part at ``point_speed``."""
         p = self.point(point_speed, with_modes=False)
         coeffs = [p.bearings[s] for s in self.definition.station_names]
-        M, C, K, rings = _system_matrices(self.model, p.speed, coeffs, self.films)
+        M, C, K, rings = system_matrices(self.model, p.speed, self._linear(coeffs))
         lam, vec = _eigen(M, C, K)
         k = int(np.argmax(np.where(lam.imag >= 0, lam.real, -np.inf)))
         if abs(lam[k].imag) <= 1e-9 * np.abs(lam).max():
@@ -375,5 +409,6 @@ def system_stability_inputs(system):
     return definition, bearings, abs(top)
 
 
-__all__ = ["StabilityMap", "StabilityMode", "SpeedPoint", "stability_map", "static_journal_loads",
+__all__ = ["StabilityMap", "StabilityMode", "SpeedPoint", "LinearBearing", "system_matrices",
+           "system_modes", "stability_map", "static_journal_loads",
            "plot_stability_map", "system_stability_inputs", "STANDARD_GRAVITY"]

@@ -108,7 +108,7 @@ def test_short_bearing_dimensionless_textbook_values(eps):
 
 def test_finite_film_approaches_short_bearing_at_small_b_over_d():
     """B/D = 0.1 (the table's smallest): the finite film's coefficients tend to the short
-    bearing's (side leakage dominates); agreement within 8 % at eps = 0.5."""
+    bearing's (side leakage dominates): 1.6 % at eps = 0.5 (0.6 % at 0.2, 5 % at 0.8)."""
     params = {"ring.fixed": True, "inner.B": 0.6001e-3}       # B/D = 0.1 (just inside the table)
     m = FilmModel(params)
     p = m.p
@@ -120,8 +120,8 @@ def test_finite_film_approaches_short_bearing_at_small_b_over_d():
     kc = film_coefficients(m, eq, "inner")
     # compare at the same eccentricity through the short-bearing reference at the found eps
     load2, att2, Kp, Cp = short_bearing_reference(eq.inner.eps, omega, eta, R, L, C)
-    assert np.abs(_to_polar(eq, kc.K) - Kp).max() < 0.08 * np.abs(Kp).max()
-    assert np.abs(_to_polar(eq, kc.C) - Cp).max() < 0.08 * np.abs(Cp).max()
+    assert np.abs(_to_polar(eq, kc.K) - Kp).max() < 0.03 * np.abs(Kp).max()
+    assert np.abs(_to_polar(eq, kc.C) - Cp).max() < 0.03 * np.abs(Cp).max()
 
 
 @pytest.mark.parametrize("b_over_d,eps", [(0.5, 0.4), (0.5, 0.8), (1.0, 0.6), (0.25, 0.2)])
