@@ -97,7 +97,7 @@ def execute_run(spec: dict) -> dict:
     note = ""
     with open(run_dir / "log.txt", "w", encoding="utf-8") as log:
         proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env, cwd=str(run_dir),
-                                start_new_session=True)
+                                start_new_session=True, preexec_fn=_die_with_parent)
         try:
             code = proc.wait(timeout=timeout)
         except subprocess.TimeoutExpired:
@@ -123,6 +123,18 @@ def execute_run(spec: dict) -> dict:
     record["host"] = os.uname().nodename
     write_record(run_dir, record, RUN_RECORD)
     return record
+
+
+def _die_with_parent() -> None:
+    """In the run process before exec (Linux): SIGKILL it when the worker that started it dies, so
+    that closing a cluster (or a killed worker) leaves no orphaned run behind. The run has its own
+    session, so a Ctrl-C at the terminal reaches the client and the workers, not the runs."""
+    try:
+        import ctypes
+
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG = 1
+    except (OSError, AttributeError):  # not Linux: the run finishes on its own
+        pass
 
 
 def _kill_group(proc) -> None:
