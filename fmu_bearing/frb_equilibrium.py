@@ -196,10 +196,12 @@ def _film_equilibrium(gap, force, load, omega_sum, c):
 
 
 def bearing_equilibrium(model: FilmModel | dict | None, omega_journal: float, load,
-                        ring_gravity=None) -> BearingEquilibrium:
+                        ring_gravity=None, omega_ring: float | None = None) -> BearingEquilibrium:
     """Equilibrium of one bearing at journal speed ``omega_journal`` [rad/s] under the static
     journal load ``load`` (Fx, Fy) [N]; ``ring_gravity`` (gx, gy) [m/s^2] acts on the ring
-    (default: the bearing parameter ``gravity`` along -y).  See the module docstring."""
+    (default: the bearing parameter ``gravity`` along -y).  ``omega_ring`` [rad/s] prescribes
+    the ring speed instead of the torque balance (e.g. a measured or published speed ratio;
+    the torque residual is then reported, not zero).  See the module docstring."""
     if not isinstance(model, FilmModel):
         model = FilmModel(model)
     if isinstance(omega_journal, bool) or not isinstance(omega_journal, (int, float, np.floating)) \
@@ -243,6 +245,20 @@ def bearing_equilibrium(model: FilmModel | dict | None, omega_journal: float, lo
         gi, fi, go, fo = films(omega_r)
         _, _, t = model.evaluate(go + gi, zero, omega_journal, go, zero, omega_r)
         return t
+
+    if omega_ring is not None:
+        if not (isinstance(omega_ring, (int, float, np.floating)) and math.isfinite(omega_ring)
+                and 0.0 < omega_ring < omega_journal):
+            raise ValueError(f"prescribed ring speed must be in (0, omega_journal) rad/s, got {omega_ring!r}")
+        omega_r = float(omega_ring)
+        gi, fi, go, fo = films(omega_r)
+        _, _, t = model.evaluate(go + gi, zero, omega_journal, go, zero, omega_r)
+        return BearingEquilibrium(
+            omega_journal=omega_journal, omega_ring=omega_r, load=load,
+            ring_weight=model.m_ring * g_vec, journal=go + gi, ring=go,
+            inner=_film_equilibrium(gi, fi, load, omega_journal + omega_r, ci),
+            outer=_film_equilibrium(go, fo, ring_load, omega_r, co),
+            ring_torque_residual=float(t), ring_fixed=False)
 
     lam0 = concentric_speed_ratio(dict(model.p, **{"inner.eta": model.eta_inner,
                                                   "outer.eta": model.eta_outer}))

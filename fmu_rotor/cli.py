@@ -110,10 +110,11 @@ def _speed_grid(text, top: float):
 
 
 def cmd_stability(args) -> int:
+    import numpy as np
     from orchestrator.system_file import DEFAULT_SYSTEM_FILE, load_system_file
 
     from .stability_map import (STANDARD_GRAVITY, plot_stability_map, stability_map,
-                                system_stability_inputs)
+                                system_runup_acceleration, system_stability_inputs)
 
     path = Path(args.system_file) if args.system_file else DEFAULT_SYSTEM_FILE
     system = load_system_file(path)
@@ -137,6 +138,11 @@ def cmd_stability(args) -> int:
     out.mkdir(parents=True, exist_ok=True)
     doc = smap.as_dict()
     doc["system_file"] = str(path)
+    ramp = system_runup_acceleration(system)
+    if ramp:
+        n_ef = smap.growth_efolds(ramp)
+        doc["runup_acceleration_rad_s2"] = ramp
+        doc["runup_growth_efolds"] = n_ef.tolist()
     with open(out / "stability.json", "w", encoding="utf-8") as fh:
         json.dump(doc, fh, indent=1)
     if not args.no_plot:
@@ -157,6 +163,14 @@ def cmd_stability(args) -> int:
         else:
             print(f"  threshold of instability {smap.threshold * 30 / math.pi:.0f} rpm "
                   f"({smap.threshold:.1f} rad/s){what}")
+    if ramp:
+        reach = []
+        for level in (5.0, 10.0):
+            above = np.nonzero(n_ef >= level)[0]
+            reach.append(f"e^{level:g} at " + (f"{smap.speeds[above[0]] * 30 / math.pi:.0f} rpm"
+                                               if above.size else "no speed of the map"))
+        print(f"  along the run-up ({ramp:.4g} rad/s^2) a perturbation of the least stable mode "
+              f"grows by {', '.join(reach)}")
     last = smap.points[-1]
     unstable = [m for m in last.modes if m.log_dec < 0]
     print(f"  at {last.speed * 30 / math.pi:.0f} rpm: {len(unstable)} of the first {n} modes unstable"

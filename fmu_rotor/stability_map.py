@@ -97,6 +97,18 @@ class StabilityMap:
                 out[i, k] = m.frequency_hz
         return out
 
+    def growth_efolds(self, acceleration: float) -> np.ndarray:
+        """Accumulated e-folds ``N(Omega_k) = int sigma_max dt`` of the least stable eigenvalue
+        along a run-up at constant ``acceleration`` [rad/s^2] from the first speed of the map,
+        ``dt = dOmega / acceleration`` (trapezoidal rule on the speed grid).  A perturbation
+        grows by ``exp(N)``: a linear instability shows in a run-up only once N has reached
+        ln(visible / initial amplitude), i.e. after the threshold (fast ramps: later)."""
+        if not (isinstance(acceleration, (int, float)) and math.isfinite(acceleration) and acceleration > 0):
+            raise ValueError(f"run-up acceleration must be > 0 rad/s^2, got {acceleration!r}")
+        sig = np.array([p.max_real for p in self.points])
+        dn = 0.5 * (sig[1:] + sig[:-1]) * np.diff(self.speeds) / acceleration
+        return np.concatenate([[0.0], np.cumsum(dn)])
+
     def as_dict(self) -> dict:
         thr = self.threshold
         return {
@@ -409,6 +421,23 @@ def system_stability_inputs(system):
     return definition, bearings, abs(top)
 
 
+def system_runup_acceleration(system) -> float | None:
+    """Constant acceleration [rad/s^2] of the system's FlexibleRotor run-up (None if it holds
+    its speed), from its speed.* parameters or the rotor file's [speed]."""
+    from .rotor_file import DEFAULT_ROTOR_FILE, load_rotor_file
+
+    rotor = next(c for c in system.components.values() if c.fmu == "FlexibleRotor")
+    rp = dict(rotor.parameters)
+    sp = load_rotor_file(rp.get("rotor_file") or DEFAULT_ROTOR_FILE).speed
+    w0 = float(rp.get("speed.start_speed", sp.start_speed))
+    w1 = float(rp.get("speed.end_speed", sp.end_speed))
+    tr = float(rp.get("speed.ramp_time", sp.ramp_time))
+    if tr <= 0 or w1 == w0:
+        return None
+    return abs(w1 - w0) / tr
+
+
 __all__ = ["StabilityMap", "StabilityMode", "SpeedPoint", "LinearBearing", "system_matrices",
            "system_modes", "stability_map", "static_journal_loads",
-           "plot_stability_map", "system_stability_inputs", "STANDARD_GRAVITY"]
+           "plot_stability_map", "system_stability_inputs",
+           "system_runup_acceleration", "STANDARD_GRAVITY"]

@@ -234,3 +234,22 @@ def test_bad_inputs_are_clear_errors():
         film_coefficients(FilmModel({"ring.fixed": True}), eq, "outer")
     with pytest.raises(ValueError, match="step"):
         film_coefficients(m, bearing_equilibrium(m, 1000.0, (0.0, -1.0)), "inner", step=0.5)
+
+
+def test_prescribed_ring_speed():
+    """A prescribed ring speed equal to the torque-balance speed gives the same state; a slower
+    ring (seed 003's lambda = 0.24 < 0.317 from the balance) leaves a driving torque on it,
+    and the outer film's cross-coupled stiffness scales with the ring speed (K_xy ~ omega_R)."""
+    m = FilmModel({})
+    w = 160000 * RPM
+    eq = bearing_equilibrium(m, w, (0.0, -0.5))
+    eq2 = bearing_equilibrium(m, w, (0.0, -0.5), omega_ring=eq.omega_ring)
+    assert np.allclose(eq2.journal, eq.journal, rtol=1e-8, atol=1e-15)
+    assert abs(eq2.ring_torque_residual) < 1e-12
+    slow = bearing_equilibrium(m, w, (0.0, -0.5), omega_ring=0.24 * w)
+    assert slow.ring_torque_residual > 0.0
+    k_bal = film_coefficients(m, eq, "outer").K[0, 1]
+    k_slow = film_coefficients(m, slow, "outer").K[0, 1]
+    assert k_slow / k_bal == pytest.approx(0.24 / eq.speed_ratio, rel=0.01)
+    with pytest.raises(ValueError, match="ring speed"):
+        bearing_equilibrium(m, w, (0.0, -0.5), omega_ring=2 * w)

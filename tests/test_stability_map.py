@@ -182,6 +182,13 @@ def test_floating_ring_whirl_frequencies_and_cli(tmp_path):
         assert md["whirl"] == "forward"
         assert (abs(r / (0.5 * (1 + lam)) - 1) < 0.25) or (abs(r / (0.5 * lam) - 1) < 0.25), r
     assert any(abs(m["whirl_ratio"] / (0.5 * lam) - 1) < 0.25 for m in unstable)
+    # growth along the system's run-up (0 -> 200 000 rpm in 2 s): e-folds per speed, rising
+    # where the least stable eigenvalue has a positive real part
+    assert doc["runup_acceleration_rad_s2"] == pytest.approx(20943.951 / 2.0)
+    n_ef = doc["runup_growth_efolds"]
+    assert len(n_ef) == 2 and n_ef[0] == 0.0
+    sig = [p["max_real_part_1_s"] for p in doc["points"]]
+    assert n_ef[1] == pytest.approx(0.5 * (sig[0] + sig[1]) * 0.5 * w / doc["runup_acceleration_rad_s2"])
     # bad input is a clear error with exit code 2
     assert main(["stability", "--speeds", "0,100", "--out", str(out)]) == 2
     assert main(["stability", "--speeds", "10:5:3", "--out", str(out)]) == 2
