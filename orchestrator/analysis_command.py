@@ -1,12 +1,12 @@
 """``frb-cosim analyze`` and ``frb-cosim report`` (issue 6).
 
-``frb-cosim analyze RESULTS_DIR [--json FILE] [--plots] [--window S] [--rel-threshold X]
-[--ti-eps E]`` classifies the run-up (orchestrator.runup_analysis), writes
+``frb-cosim analyze RESULTS_DIR [--json FILE] [--plots] [--channel CH ...] [--orbit-time T ...]
+[--window S] [--rel-threshold X] [--ti-eps E]`` classifies the run-up (orchestrator.runup_analysis), writes
 RESULTS_DIR/analysis.json (contract "frb-cosim analysis 1", docs/analysis.md) and prints the
 table of speed ranges; ``--plots`` also writes the analysis plots (orchestrator.analysis_plots)
 into RESULTS_DIR/analysis/.
 
-``frb-cosim report RESULTS_DIR [--out FILE]`` analyses the run, writes analysis.json and the
+``frb-cosim report RESULTS_DIR [--out FILE] [same options]`` analyses the run, writes analysis.json and the
 plots, and a one-page HTML report (default RESULTS_DIR/report.html).
 """
 from __future__ import annotations
@@ -16,6 +16,10 @@ from pathlib import Path
 
 
 def _add_options(p) -> None:
+    p.add_argument("--channel", action="append", default=[], metavar="CH",
+                   help="also draw the waterfall of this channel (repeatable), e.g. left.journal.Fx")
+    p.add_argument("--orbit-time", action="append", type=float, default=[], metavar="T",
+                   help="draw the orbits around this time [s] (repeatable; default: the middle of each range)")
     p.add_argument("--window", type=float, default=None, metavar="S",
                    help="short-time window [s] (default: 1/sqrt(shaft acceleration in Hz/s))")
     p.add_argument("--rel-threshold", type=float, default=None, metavar="X",
@@ -77,7 +81,8 @@ def cmd_analyze(args) -> int:
     if args.plots:
         from .analysis_plots import analysis_plots
 
-        files = analysis_plots(src, result=result, run=run, classified=cl)
+        files = analysis_plots(src, result=result, run=run, classified=cl, channels=args.channel,
+                               times=args.orbit_time or None)
         print(f"plots:    {len(files)} files in {files[0].parent}" if files else "plots:    none")
     print(f"analysis: {dst}")
     return 0
@@ -86,6 +91,7 @@ def cmd_analyze(args) -> int:
 def cmd_report(args) -> int:
     from .report import write_report
 
-    path = write_report(args.results_dir, out=args.out, **_options(args))
+    path = write_report(args.results_dir, out=args.out, channels=args.channel, times=args.orbit_time or None,
+                        **_options(args))
     print(f"report:   {path}")
     return 0

@@ -88,7 +88,7 @@ def spectrogram(t, x, speed_hz, window_s=None, overlap=0.75, max_windows=400):
 
 
 def plot_waterfall(t, x, speed_hz, stem, *, title="", label="amplitude", scale=1e6, unit="um",
-                   window_s=None, tracks=None, n_lines=60, formats=FORMATS, fmax=None) -> list[Path]:
+                   window_s=None, tracks=None, n_lines=40, formats=FORMATS, fmax=None) -> list[Path]:
     """3-D waterfall and top view of ``x`` against shaft speed, 1x and 0.5x order lines.
 
     ``tracks``: optional list of (kind, shaft speed [Hz], frequency [Hz]) points drawn on the top
@@ -354,7 +354,7 @@ def measured_tracks(classified):
     return out
 
 
-def plot_campbell_tracks(run, stem, *, classified=None, result=None, n_modes=8, n_speeds=25,
+def plot_campbell_tracks(run, stem, *, classified=None, result=None, n_modes=8, n_speeds=13,
                          formats=FORMATS) -> list[Path]:
     """Campbell diagram of the run's rotor (forward modes filled, backward open) up to the top
     speed of the run, 1x and 0.5x lines, and the measured sub-synchronous tracks by kind."""
@@ -415,9 +415,10 @@ def waterfall_channel(run):
 
 
 def analysis_plots(results_dir, out_dir=None, *, result=None, run=None, classified=None, times=None,
-                   channels=None, formats=FORMATS, **options) -> list[Path]:
+                   channels=None, formats=FORMATS, campbell_speeds=13, **options) -> list[Path]:
     """Write every issue-6 plot for a run into ``out_dir`` (default RESULTS_DIR/analysis/);
-    ``channels``: extra channels to draw waterfalls of.  Returns the files written."""
+    ``channels``: extra channels to draw waterfalls of; ``campbell_speeds``: speeds of the
+    Campbell grid (each is one eigenvalue problem of the full FE rotor).  Returns the files."""
     from .results import results_path
     from .runup_analysis import run_analysis
 
@@ -425,6 +426,9 @@ def analysis_plots(results_dir, out_dir=None, *, result=None, run=None, classifi
     if run is None or result is None:
         result, run, classified, _ = run_analysis(src, **options)
     out = Path(out_dir) if out_dir else src.parent / "analysis"
+    for ch in channels or ():
+        if ch not in run.channels:
+            raise KeyError(f"channel {ch} was not recorded (channels: {', '.join(sorted(run.channels))})")
     files = []
     if len(run.t) < 2:
         return files
@@ -441,8 +445,6 @@ def analysis_plots(results_dir, out_dir=None, *, result=None, run=None, classifi
                                       "housing, classified peaks", label="whirl amplitude",
                                 window_s=wins, tracks=[q for q in tracks], formats=formats)
     for ch in channels or ():
-        if ch not in run.channels:
-            raise KeyError(f"channel {ch} was not recorded (channels: {', '.join(sorted(run.channels))})")
         files += plot_waterfall(run.t, run.results[ch], run.speed_hz, out / f"waterfall_{ch}",
                                 title=f"waterfall of {ch}", label=ch, scale=1.0,
                                 unit=run.info["units"].get(ch, "") or "-", window_s=wins, formats=formats)
@@ -452,5 +454,6 @@ def analysis_plots(results_dir, out_dir=None, *, result=None, run=None, classifi
     files += plot_orbits(run, out / "orbits", times if times is not None else default_orbit_times(result, run),
                          formats=formats)
     files += plot_force_spectra(run, out / "force_spectra", window_s=wins, formats=formats)
-    files += plot_campbell_tracks(run, out / "campbell", classified=classified, result=result, formats=formats)
+    files += plot_campbell_tracks(run, out / "campbell", classified=classified, result=result,
+                                  n_speeds=campbell_speeds, formats=formats)
     return files

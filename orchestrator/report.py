@@ -133,18 +133,22 @@ Total Instability: inner and outer whirl at one frequency with eccentricities ne
 """
 
 
-def write_report(results_dir, out=None, **options) -> Path:
-    """Analyse the run, write analysis.json, the plots and the HTML page; returns the page."""
+def write_report(results_dir, out=None, *, channels=(), times=None, **options) -> Path:
+    """Analyse the run, write analysis.json, the plots (extra waterfalls of ``channels``, orbits
+    at ``times`` [s]) and the HTML page; returns the page."""
     from .analysis_plots import analysis_plots
     from .runup_analysis import ANALYSIS_FILE, run_analysis
 
     src = results_path(results_dir)
     result, run, cl, notes = run_analysis(src, **options)
+    for ch in channels or ():
+        if ch not in run.channels:
+            raise KeyError(f"channel {ch} was not recorded")
     (src.parent / ANALYSIS_FILE).write_text(json.dumps(result, indent=2, allow_nan=False) + "\n")
     out = Path(out) if out else src.parent / "report.html"
     out.parent.mkdir(parents=True, exist_ok=True)
     try:
-        files = analysis_plots(src, result=result, run=run, classified=cl)
+        files = analysis_plots(src, result=result, run=run, classified=cl, channels=channels, times=times)
     except Exception as exc:  # noqa: BLE001 - the page still shows the classification
         files = []
         notes = notes + [f"plots failed: {type(exc).__name__}: {exc}"]
