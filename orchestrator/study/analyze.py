@@ -91,5 +91,5 @@ def format_sensitivity(sens: dict) -> str:
     if sens.get("dropped_responses"):
         lines.append("  constant over the runs (left out): " + ", ".join(sens["dropped_responses"]))
     if sens.get("missing_responses"):
-        lines.append("  missing in every run (left out): " + ", ".join(sens["missing_responses"]))
+        lines.append("  missing in some completed run (left out): " + ", ".join(sens["missing_responses"]))
     return "\n".join(lines)

@@ -95,6 +95,9 @@ def study_surfaces(df, meta, responses=None, degree: str = "auto") -> dict:
     v, r, names, resp, ids = study_matrices(df, meta, responses)
     fits = {}
     for i, name in enumerate(resp):
+        if np.ptp(r[:, i]) == 0:
+            fits[name] = {"error": "constant over the runs"}
+            continue
         try:
             fits[name] = fit_surface(v, r[:, i], degree)
         except ValueError as exc:

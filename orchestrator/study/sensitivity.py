@@ -135,8 +135,8 @@ def redundancy_sensitivity(v: np.ndarray, r: np.ndarray, variables=None, respons
 def study_matrices(df, meta, responses=None):
     """(normalized variables p x m, responses p x n, variable names, response names, run ids) from a
     study table: completed runs only, numeric parameters normalized over their study bounds (log
-    space for scale = "log") and kept if they vary over those runs, responses that are missing in every run left out, then runs missing
-    any of the remaining responses left out."""
+    space for scale = "log") and kept if they vary over those runs, responses missing (NaN) in
+    any of those runs left out."""
     responses = list(responses) if responses is not None else list(meta["responses"])
     unknown = [r for r in responses if r not in df.columns]
     if unknown:
@@ -146,10 +146,13 @@ def study_matrices(df, meta, responses=None):
     if not names:
         raise ValueError("the study has no numeric parameter to regress on")
     ok = df[df["status"] == "completed"]
-    resp = [r for r in responses if ok[r].notna().any()]
-    ok = ok.dropna(subset=resp)
     if len(ok) == 0:
-        raise ValueError("no completed run has all the responses")
+        raise ValueError("the study has no completed run")
+    # a response missing in some run (e.g. the onset speed of a range that did not occur there)
+    # cannot be regressed over all runs: it is left out
+    resp = [r for r in responses if ok[r].notna().all()]
+    if not resp:
+        raise ValueError(f"every response is missing in some completed run: {', '.join(responses)}")
     cols = []
     for n in names:
         lo, hi = meta["bounds"][n]
