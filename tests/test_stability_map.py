@@ -147,7 +147,7 @@ def test_rigid_rotor_oil_whirl_threshold_matches_lund_closed_form():
     d = load_rotor_text(RIGID_ROTOR)
     loads = static_journal_loads(d, G)
     assert np.allclose(loads, [[0.0, -G], [0.0, -G]], rtol=1e-9, atol=1e-12)
-    speeds = np.linspace(0.5 * w_ref, 1.5 * w_ref, 5)
+    speeds = np.linspace(0.53 * w_ref, 1.61 * w_ref, 5)      # no grid point at the threshold
     smap = stability_map(d, {"a": params, "b": params}, speeds, gravity=G, n_modes=4)
     assert not smap.unstable_from_start and smap.threshold is not None
     # stated tolerance: 0.5 % (finite differences, shaft not perfectly rigid, root tolerance)
