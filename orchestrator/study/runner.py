@@ -296,6 +296,8 @@ def run_study(study: StudyDefinition, out_dir, *, scheduler: str | None = None, 
     from orchestrator.master import resolve_fmu_paths
 
     t0 = time.perf_counter()
+    if scheduler is not None and workers is not None:
+        raise ValueError("--workers applies to the local cluster; with --scheduler the cluster has its own workers")
     out = Path(out_dir).resolve()
     design = study.design()
     ids = [run_id(v) for v in design]
