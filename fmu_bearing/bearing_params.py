@@ -5,7 +5,8 @@ Every name, type, unit, default and description of the bearing lives in :data:`P
 (fmu_interface.py) turns them into FMI variables.  Defaults: the turbine-side bearing of
 seed 003 Table 1, with the radial clearances from its diameters (inner (6.016 - 6.000)/2 mm,
 outer (9.600 - 9.540)/2 mm) and the polar inertia of a ring of that mass between its bore
-and outer diameter.
+and outer diameter. The start value of an output is its value after initialization with the
+default parameters and zero inputs (journal centred and at rest).
 """
 from __future__ import annotations
 
@@ -29,16 +30,22 @@ class Spec:
 
 _RING_M = 2.16e-3
 _RING_J = 0.5 * _RING_M * ((6.016e-3 / 2) ** 2 + (9.540e-3 / 2) ** 2)
+_INNER_C = 8.0e-6
+_OUTER_C = 30.0e-6
+#: Squeeze-film damping of the centred inner film at rest with the default parameters, i.e.
+#: journal.dFx_dvx = journal.dFy_dvy after initialization with zero inputs: the start value of
+#: these outputs (tests/test_fmu_documentation.py checks it against the core).
+_SQUEEZE_AT_REST = -3042.54
 
 PARAMETERS = (
     Spec("inner.D", "Real", "m", 6.000e-3, "inner film diameter (journal diameter)"),
     Spec("inner.B", "Real", "m", 3.600e-3, "inner film width (axial length)"),
-    Spec("inner.C", "Real", "m", 8.0e-6, "inner film radial clearance"),
+    Spec("inner.C", "Real", "m", _INNER_C, "inner film radial clearance"),
     Spec("inner.eta", "Real", "Pa.s", 7.953e-3, "inner film dynamic viscosity (viscosity_model = constant)"),
     Spec("inner.dT", "Real", "K", 0.0, "inner film temperature above the oil temperature input (viscosity_model = vogel)"),
     Spec("outer.D", "Real", "m", 9.540e-3, "outer film diameter (ring outer diameter)"),
     Spec("outer.B", "Real", "m", 6.150e-3, "outer film width (axial length)"),
-    Spec("outer.C", "Real", "m", 30.0e-6, "outer film radial clearance"),
+    Spec("outer.C", "Real", "m", _OUTER_C, "outer film radial clearance"),
     Spec("outer.eta", "Real", "Pa.s", 9.352e-3, "outer film dynamic viscosity (viscosity_model = constant)"),
     Spec("outer.dT", "Real", "K", 0.0, "outer film temperature above the oil temperature input (viscosity_model = vogel)"),
     Spec("ring.m", "Real", "kg", _RING_M, "floating ring mass"),
@@ -96,8 +103,8 @@ OUTPUTS = (
     Spec("outer.eps", "Real", "1", 0.0, "outer film eccentricity ratio"),
     Spec("inner.omega_eff", "Real", "rad/s", 0.0, "inner film effective angular velocity omega_J + omega_R - 2 delta_dot", "rpm"),
     Spec("outer.omega_eff", "Real", "rad/s", 0.0, "outer film effective angular velocity omega_R - 2 delta_dot", "rpm"),
-    Spec("inner.h_min", "Real", "m", 0.0, "inner film minimum thickness (negative: contact overlap)", "um"),
-    Spec("outer.h_min", "Real", "m", 0.0, "outer film minimum thickness (negative: contact overlap)", "um"),
+    Spec("inner.h_min", "Real", "m", _INNER_C, "inner film minimum thickness (negative: contact overlap)", "um"),
+    Spec("outer.h_min", "Real", "m", _OUTER_C, "outer film minimum thickness (negative: contact overlap)", "um"),
     Spec("inner.p_max", "Real", "Pa", 0.0, "inner film peak pressure (finite film model)"),
     Spec("outer.p_max", "Real", "Pa", 0.0, "outer film peak pressure (finite film model)"),
     Spec("power_loss", "Real", "W", 0.0, "power dissipated in both films (and contacts)"),
@@ -105,10 +112,10 @@ OUTPUTS = (
     Spec("journal.dFx_dy", "Real", "N/m", 0.0, "linearization d(journal.Fx)/d(journal.y), ring held"),
     Spec("journal.dFy_dx", "Real", "N/m", 0.0, "linearization d(journal.Fy)/d(journal.x), ring held"),
     Spec("journal.dFy_dy", "Real", "N/m", 0.0, "linearization d(journal.Fy)/d(journal.y), ring held"),
-    Spec("journal.dFx_dvx", "Real", "N.s/m", 0.0, "linearization d(journal.Fx)/d(journal.vx), ring held"),
+    Spec("journal.dFx_dvx", "Real", "N.s/m", _SQUEEZE_AT_REST, "linearization d(journal.Fx)/d(journal.vx), ring held"),
     Spec("journal.dFx_dvy", "Real", "N.s/m", 0.0, "linearization d(journal.Fx)/d(journal.vy), ring held"),
     Spec("journal.dFy_dvx", "Real", "N.s/m", 0.0, "linearization d(journal.Fy)/d(journal.vx), ring held"),
-    Spec("journal.dFy_dvy", "Real", "N.s/m", 0.0, "linearization d(journal.Fy)/d(journal.vy), ring held"),
+    Spec("journal.dFy_dvy", "Real", "N.s/m", _SQUEEZE_AT_REST, "linearization d(journal.Fy)/d(journal.vy), ring held"),
     Spec("inner.contact", "Boolean", None, False, "inner film in contact (eps > contact.eps)"),
     Spec("outer.contact", "Boolean", None, False, "outer film in contact (eps > contact.eps)"),
 )

@@ -48,6 +48,21 @@ friction torque, held back by the outer film's. <code>ring.fixed</code> fixes it
 journal bearing. <code>mount.elastic</code> puts a spring, a damper and optionally a mass between the
 bore and the housing (seed 002: 1e7 to 3.5e8 N/m, 200 N s/m); the housing inputs are then the motion of
 the structure holding the bearing and <code>housing.Fx/Fy</code> the force the mount transmits.</p>
+<h3>Assumptions</h3>
+<ul>
+<li>Each film is a plain 360 degree cylindrical film without supply groove or supply pressure,
+isothermal (one viscosity per film: <code>inner.eta</code>/<code>outer.eta</code>, or the Vogel law of
+<code>oil.T</code> plus <code>inner.dT</code>/<code>outer.dT</code>), incompressible, Newtonian and laminar;
+no fluid inertia.</li>
+<li>Cavitation: the gauge pressure never falls below ambient (Swift-Stieber / Reynolds condition); the
+Couette shear is taken over the full circumference.</li>
+<li>Journal, ring and bore are rigid and aligned (no tilt or misalignment); the ring moves in x, y and
+spins, the journal motion is prescribed by the inputs.</li>
+<li>Thin films: the clearances are small against the radii (<code>C/R &lt; 0.1</code> is enforced).</li>
+<li>Above the table limit the film force is frozen at <code>contact.eps</code> and a penalty contact acts
+(see Contact); the film model itself never clamps.</li>
+<li>SI units throughout; x, y lateral, rotation about +z from x toward y; gravity (if any) along -y.</li>
+</ul>
 <h3>Integration inside a step</h3>
 <p>The ring is light and its films stiff and strongly damped: each <code>fmi2DoStep</code> is split into
 sub-steps of at most <code>max_substep</code>, integrated with an L-stable two-stage SDIRK method and
@@ -83,6 +98,25 @@ FlexibleRotor                                 FloatingRingBearing (compressor si
   compressor_bearing.dFx_dx ... .dFy_dvy  &lt;-  journal.dFx_dx ... journal.dFy_dvy
 engine block (optional)                   -&gt;  housing.x, housing.y, housing.vx, housing.vy
 </pre>
+<p>As a system file of frb-cosim (the master makes exactly these connections from
+<code>station</code>; see docs/system_file.md):</p>
+<pre>
+[components.rotor]
+fmu = "FlexibleRotor"
+[components.compressor_bearing]
+fmu = "FloatingRingBearing"
+station = "compressor_bearing"
+[components.compressor_bearing.parameters]
+inner.C = 8.0e-6                 # m
+</pre>
+<p>In another master (libcosim, an SSP tool, Simulink), connect the variables above one to one: same
+names, same SI units. Step both FMUs at the same macro step (1 to 100 us); with a Jacobi master keep
+<code>inputs_at = "step_start"</code> (the default); with a Gauss-Seidel master that steps the rotor
+first, set <code>inputs_at = "step_end"</code>.</p>
+<h3>Start values of the outputs</h3>
+<p>They are the outputs after initialization with the default parameters and zero inputs (journal
+centred and at rest): zero forces, <code>h_min = C</code>, and the squeeze damping of the centred inner
+film on the diagonal of <code>journal.dF.._dv..</code>.</p>
 <p>Defaults: the bearing of Bin et al. (seed 003, Table 1): inner film 6.000 mm x 3.6 mm, clearance 8 um,
 7.953 mPa s; outer film 9.540 mm x 6.15 mm, clearance 30 um, 9.352 mPa s; ring 2.16 g.</p>
 """

@@ -63,12 +63,15 @@ def content_hash(
     build_options: Mapping[str, Any],
     variables: Sequence[Variable],
 ) -> str:
-    """SHA-256 (first 12 hex digits) over everything that ends up in resources/."""
+    """SHA-256 (first 12 hex digits) over everything that ends up in resources/, and over this
+    module (it writes modelDescription.xml and documentation/index.html), so that a cached
+    build is never reused after a change to either."""
     h = hashlib.sha256()
 
     def add(label: str, data: bytes) -> None:
         h.update(label.encode() + b"\0" + len(data).to_bytes(8, "little") + data)
 
+    add("builder", Path(__file__).read_bytes())
     add("support", SUPPORT_SOURCE.read_bytes())
     add("template", Path(slave_template).read_bytes())
     add("header", HEADER_SOURCE.read_bytes())
@@ -224,17 +227,30 @@ as is modelDescription.xml.</p>
 <table><tr><th>Name</th><th>Causality</th><th>Variability</th><th>Type</th><th>Unit</th><th>Start</th><th>Description</th></tr>
 {chr(10).join(rows)}
 </table>
+<h2>Start values</h2>
+<p>Parameters and inputs start at the values in the table. The start value of each output is its value
+after <code>fmi2ExitInitializationMode</code> with the default parameters and the inputs at their start
+values (FMI <code>initial = "exact"</code>); with other parameters or inputs read the outputs after
+initialization. PythonFMU computes the outputs at <code>fmi2ExitInitializationMode</code>: a master that
+reads outputs during initialization mode (libcosim does) sees the start values there, also when a
+parameter that changes them (e.g. a start speed) was set.</p>
 <h2>Units</h2>
 <table><tr><th>Unit</th><th>Quantity</th><th>SI base units</th><th>Display units</th></tr>
 {chr(10).join(unit_rows)}
 </table>
 <h2>Running this FMU</h2>
 <ul>
-<li>FMI 2.0 co-simulation, exported with PythonFMU. The FMU runs inside the Python
-interpreter of the host process: the host needs Python {e(build_info.get("python", "3"))} with numpy,
-scipy and numba installed (plus what PythonFMU needs). A non-Python host (C, Simulink, Dymola, GT-SUITE)
-must preload <code>libpython3.x.so</code> (or <code>python3x.dll</code>) and set <code>PYTHONPATH</code> so
-that numpy, scipy and numba are found.</li>
+<li>FMI 2.0 co-simulation, exported with PythonFMU (binaries for linux64 and win64). The FMU runs
+inside the Python interpreter of the host process: the host needs Python {e(build_info.get("python", "3"))}
+with the packages of <code>resources/requirements.txt</code> (numpy, scipy, numba);
+<code>pythonfmu deploy -f {e(build_info.get("model_identifier", "Model"))}.fmu</code> installs them with pip
+into the Python it is run with. A non-Python host (C, Simulink, Dymola, GT-SUITE, libcosim's command line) must make
+libpython available to the FMU's binary, which is not linked against it: on Linux
+<code>LD_PRELOAD=/path/to/libpython3.x.so.1.0</code> (from <code>sysconfig</code>: LIBDIR/INSTSONAME), on
+Windows the folder of <code>python3x.dll</code> on <code>PATH</code> (not tested by this project); set <code>PYTHONHOME</code> to that Python's prefix
+(<code>sys.base_prefix</code>) when the host executable is not inside the Python installation, and
+<code>PYTHONPATH</code> to the site-packages holding the packages (a virtual environment's
+site-packages in particular).</li>
 <li>The physics code is shipped in <code>resources/</code> as {packages} (content hash
 <code>{e(build_info.get("content_hash", ""))}</code>); this project does not need to be installed. At
 instantiation it is copied once to a per-user cache (<code>$FRB_COSIM_FMU_CACHE</code>, else
