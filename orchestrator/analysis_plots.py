@@ -109,8 +109,9 @@ def plot_waterfall(t, x, speed_hz, stem, *, title="", label="amplitude", scale=1
     rows = np.linspace(0, len(sp) - 1, min(n_lines, len(sp))).round().astype(int)
     for k in rows:
         ax3.plot(freqs[sel], np.full(sel.sum(), sp[k]), amp[k, sel], lw=0.5, color="tab:blue", rasterized=True)
-    ax3.plot([0, top], [0, top], [0, 0], "--", color="tab:red", lw=0.8)
-    ax3.plot([0, 0.5 * top], [0, top], [0, 0], ":", color="tab:orange", lw=1.0)
+    for m, style, color in ((1.0, "--", "tab:red"), (0.5, ":", "tab:orange")):
+        s_end = min(top, fmax / m)          # order line up to the frequency limit
+        ax3.plot([0, m * s_end], [0, s_end], [0, 0], style, color=color, lw=0.9)
     ax3.set_xlabel("frequency [Hz]")
     ax3.set_ylabel("shaft speed [Hz]")
     ax3.set_zlabel(f"{label} [{unit}]")

@@ -148,26 +148,18 @@ def standard_plots(results_dir) -> list[Path]:
 
 def waterfall(t, signal, speed_hz, *, n_windows: int = 80, title: str = "", plt=None):
     """Top-view spectrum cascade: amplitude spectra of Hann-windowed blocks against the mean
-    shaft speed of each block, with the 1x and 0.5x order lines; None if the record is too short."""
+    shaft speed of each block, with the 1x and 0.5x order lines; None if the record is too short.
+    The spectra are those of orchestrator.analysis_plots.spectrogram (window 1/sqrt(shaft
+    acceleration), docs/analysis.md); ``frb-cosim analyze --plots`` draws the full set."""
+    from .analysis_plots import spectrogram
+
     plt = plt or _mpl()
-    n = len(t)
-    if n < 64:
+    if len(t) < 64:
         return None
-    dt = float(np.median(np.diff(t)))
-    # window: about 1/40 of the record (power of two, 64 ... 4096 samples), so that the speed
-    # changes little within one window of a run-up
-    win = int(2 ** np.clip(np.round(np.log2(max(n // 40, 64))), 6, 12))
-    win = min(win, n)
-    hop = max(1, (n - win) // max(1, n_windows - 1))
-    starts = list(range(0, n - win + 1, hop))
-    hann = np.hanning(win)
-    freqs = np.fft.rfftfreq(win, dt)
-    spec = np.empty((len(starts), freqs.size))
-    speeds = np.empty(len(starts))
-    for k, a in enumerate(starts):
-        seg = signal[a:a + win] - np.mean(signal[a:a + win])
-        spec[k] = 2.0 * np.abs(np.fft.rfft(seg * hann)) / hann.sum()
-        speeds[k] = np.mean(speed_hz[a:a + win])
+    sg = spectrogram(t, signal, speed_hz, max_windows=max(2, 2 * n_windows))
+    if sg is None:
+        return None
+    _, speeds, freqs, spec = sg
     fig, ax = plt.subplots(figsize=(7, 5))
     amp = 1e6 * spec
     floor = max(amp.max() * 1e-4, 1e-12)
@@ -179,6 +171,7 @@ def waterfall(t, signal, speed_hz, *, n_windows: int = 80, title: str = "", plt=
     ax.plot(sp, sp, "--", color="tab:red", lw=0.9, label="1x")
     ax.plot(0.5 * sp, sp, ":", color="tab:orange", lw=1.2, label="0.5x")
     ax.set_xlim(0, fmax)
+    ax.set_ylim(float(speeds.min()), top)
     ax.set_xlabel("frequency [Hz]")
     ax.set_ylabel("shaft speed [Hz]")
     ax.set_title(title)
