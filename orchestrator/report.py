@@ -112,7 +112,7 @@ def _figure_html(png: Path, html_dir: Path, caption: str) -> str:
 def build_html(result, info, run, notes, pngs, html_dir) -> str:
     figs = []
     for prefix, caption in _FIGURES:
-        for p in sorted(q for q in pngs if q.name.startswith(prefix)):
+        for p in [q for q in pngs if q.name.startswith(prefix)]:       # in the order written
             figs.append(_figure_html(p, html_dir, caption))
     note_html = "".join(f"<p class='note'>note: {_e(n)}</p>" for n in notes)
     title = result["title"] or "(untitled run)"

@@ -761,7 +761,7 @@ def responses(run: RunData, ranges, cl: Classified | None) -> dict:
         out[f"{kind}.amplitude_m"] = float(max((r["amplitude_m"] for r in rs), default=0.0))
         out[f"{kind}.duration_s"] = float(sum(r["end_time_s"] - r["onset_time_s"] for r in rs))
         out[f"{kind}.onset_speed_hz"] = rs[0]["onset_speed_hz"] if rs else None
-        out[f"{kind}.end_speed_hz"] = rs[0]["end_speed_hz"] if rs else None
+        out[f"{kind}.end_speed_hz"] = max(rs, key=lambda r: r["end_time_s"])["end_speed_hz"] if rs else None
     if cl is not None and cl.sync_amp:
         out["synchronous.amplitude_m"] = float(np.nanmax(_sync_track(cl, ranges)[0]))
     r = run.results

@@ -205,7 +205,8 @@ def test_hysteresis_keeps_a_fading_whirl_in_one_range(tmp_path):
     assert sub1[0]["end_time_s"] == pytest.approx(0.95, abs=0.01)
     assert sub1[1]["onset_time_s"] == pytest.approx(1.15, abs=0.01)
     assert res["responses"]["Sub1.duration_s"] == pytest.approx(0.65 + 0.2, abs=0.03)
-    assert res["responses"]["Sub1.onset_speed_hz"] == pytest.approx(400.0, abs=10.0)
+    assert res["responses"]["Sub1.onset_speed_hz"] == pytest.approx(400.0, abs=10.0)   # first onset
+    assert res["responses"]["Sub1.end_speed_hz"] == pytest.approx(1450.0, abs=10.0)    # last end
 
 
 def test_below_threshold_and_backward_whirl_are_synchronous(tmp_path):
