@@ -261,6 +261,10 @@ def test_total_instability(tmp_path):
     assert ti["amplitude_m"] == pytest.approx(0.95 * C_O + 0.93 * C_I, rel=0.04)
     assert res["responses"]["TotalInstability.onset_speed_hz"] == ti["onset_speed_hz"]
     assert res["responses"]["eps_max"] == pytest.approx(0.95)
+    # without the ring position recorded, the eccentricities alone decide (docs/analysis.md)
+    no_ring = {k: v for k, v in ch.items() if not k.endswith((".ring.x", ".ring.y"))}
+    res1 = ra.analyze(write_synthetic(tmp_path / "noring", t, no_ring))
+    assert [r["kind"] for r in res1["ranges"]][-1] == "TotalInstability", ra.format_table(res1)
     # the same motion with the eccentricities kept low is not Total Instability
     for b in ("left", "right"):
         ch[f"{b}.inner.eps"] = np.full_like(t, 0.5)
@@ -314,3 +318,30 @@ def test_failed_short_run_and_bad_input(tmp_path):
         ra.analyze(out, threshold=0.3)
     with pytest.raises(ValueError, match="overlap"):
         ra.analyze(out, overlap=1.5)
+
+
+def test_inner_and_outer_whirl_at_two_frequencies_is_not_total_instability(tmp_path):
+    """Seed 002 Remark 1: inner and outer films unstable at once but at different frequencies
+    (Sub2 and Sub3 together) is not Total Instability, even at high eccentricities."""
+    t, f_j, phi = runup(1.0, f0=1000.0, rate=1000.0)
+    rho = 0.25
+    ch = base_channels(t, f_j, phi, rho)
+    g = _gate(t, 0.3, 0.8)
+    for b in ("left", "right"):
+        psi_o = 2 * np.pi * 0.9 * 0.5 * rho * (1000.0 * t + 500.0 * t ** 2)
+        psi_i = 2 * np.pi * 0.95 * 0.5 * (1 + rho) * (1000.0 * t + 500.0 * t ** 2)
+        ring = 20e-6 * g * np.exp(1j * psi_o)
+        journal = ring + 8e-6 * g * np.exp(1j * psi_i)
+        ch[f"rotor.{b}_bearing.x"] += journal.real
+        ch[f"rotor.{b}_bearing.y"] += journal.imag
+        ch[f"{b}.ring.x"], ch[f"{b}.ring.y"] = ring.real, ring.imag
+        ch[f"{b}.inner.eps"] = np.where(g > 0, 0.9, 0.3)
+        ch[f"{b}.outer.eps"] = np.where(g > 0, 0.9, 0.2)
+    res = ra.analyze(write_synthetic(tmp_path, t, ch))
+    subs = sorted(r["kind"] for r in res["ranges"] if r["kind"] != "synchronous")
+    assert subs == ["Sub2", "Sub3"], ra.format_table(res)
+    for r in res["ranges"]:
+        if r["kind"] != "synchronous":
+            assert r["onset_time_s"] == pytest.approx(0.3, abs=0.01) and r["end_time_s"] == pytest.approx(0.8, abs=0.01)
+    assert _only(res, "Sub2")["amplitude_m"] == pytest.approx(8e-6, rel=0.04)
+    assert _only(res, "Sub3")["amplitude_m"] == pytest.approx(20e-6, rel=0.04)
