@@ -127,9 +127,10 @@ RUNNER = textwrap.dedent(r"""
     for s in spec["signals"]:
         c, v = s.split(".", 1)
         obs.start_time_series(idx[c], ref[c][v][0], CosimVariableType.REAL)
+    ok = ex.step(1)  # initialization (table load, numba cache) and the first step: not timed
     t0 = time.perf_counter()
-    ok = ex.simulate_until(target_time=n * h_ns)
-    wall = time.perf_counter() - t0
+    ok = ok and ex.simulate_until(target_time=n * h_ns)
+    wall = (time.perf_counter() - t0) / (n - 1)
     if not ok:
         raise SystemExit(f"simulate_until failed: {get_last_error_message()}")
     out = {}
@@ -206,7 +207,7 @@ def test_libcosim_equals_master_jacobi_with_consistent_start_values(env, tmp_pat
     err = _errors(lc, ref)
     assert max(err.values()) < 1e-9, err
     assert np.max(np.abs(ref["compressor_bearing.inner.eps"])) > 0.05  # the films are loaded
-    print(f"libcosim: {1e6 * lc['wall'] / N:.0f} us per macro step; max rel. difference {max(err.values()):.1e}")
+    print(f"libcosim: {1e6 * lc['wall']:.0f} us per macro step; max rel. difference {max(err.values()):.1e}")
 
 
 def test_libcosim_from_api_and_from_our_ssp_vs_master_from_rest(env, tmp_path):
