@@ -200,3 +200,19 @@ def test_example_studies_load():
     doe = load_study_file(ROOT / "examples/studies/seed001_bearing_doe.toml")
     assert len(doe.design()) == 45 and len(doe.parameters) == 9
     assert all(math.isfinite(v) for x in doe.design() for v in x.values())
+
+
+def test_cli_dry_run_prints_the_plan_and_bad_files_exit_2(tmp_path, capsys):
+    from orchestrator.cli import main
+
+    assert main(["study", str(ROOT / "examples/studies/seed003_unbalance.toml"), "--dry-run"]) == 0
+    out = capsys.readouterr().out
+    import re
+
+    assert "16 runs (full_factorial)" in out and len(re.findall(r"^r[0-9a-f]{12} ", out, re.M)) == 16
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[parameters."rotor.unbalance_scale"]\nrange = [1, 2]\n[sampling]\nmethod = "grid"\n')
+    assert main(["study", str(bad)]) == 2
+    assert "method in [sampling] must be one of" in capsys.readouterr().err
+    assert main(["study-analyze", str(tmp_path)]) == 2
+    assert "is not a study output directory" in capsys.readouterr().err
