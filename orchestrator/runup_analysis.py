@@ -72,7 +72,7 @@ class AnalysisOptions:
     floor_m: float = 1.0e-7            # absolute floor [m] when the clearance is not known
     prominence: float = 4.0            # peak / median spectral level of the sub-synchronous band
     band: tuple = (0.03, 0.92)         # sub-synchronous search band, fraction of shaft speed
-    inner_tol: tuple = (0.5, 1.2)      # accepted f / (0.5 (f_J + f_R)) for inner-film whirl
+    inner_tol: tuple = (0.4, 1.2)      # accepted f / (0.5 (f_J + f_R)) for inner-film whirl
     outer_tol: tuple = (0.5, 1.5)      # accepted f / (0.5 f_R) for outer-film whirl
     ti_eps: float = 0.85               # Total Instability: inner and outer eps (window mean) above
     sync_bins: float = 2.0             # Total Instability: inner/outer film peaks within these bins
@@ -360,9 +360,16 @@ def _interp_peak(w: Windows, mag, i) -> float:
     return float(w.freqs[i] + p * (w.freqs[1] - w.freqs[0]))
 
 
+#: a further peak must reach this fraction of the largest peak's height: Hann sidelobes stay
+#: below 0.027 (-31.5 dB) of their main lobe, so no sidelobe of the dominant component counts
+_SIDELOBE = 0.05
+
+
 def band_peaks(w: Windows, S_row, f_lo, f_hi, n_peaks=3):
-    """Local maxima of |S| in [f_lo, f_hi] (forward), largest first, at least 3 bins apart:
-    list of (frequency [Hz], amplitude [m], median level of the band [m])."""
+    """Local maxima of |S| in [f_lo, f_hi] (forward), largest first.  Peaks are at least 6 bins
+    apart (their +-3-bin energy windows do not overlap) and at least 0.05 of the largest peak's
+    height.  Returns (list of (frequency [Hz], amplitude [m], peak height |S| [m]), median level
+    of |S| in the band [m])."""
     sel = np.nonzero((w.freqs >= f_lo) & (w.freqs <= f_hi))[0]
     if sel.size < 5:
         return [], 0.0
@@ -372,9 +379,11 @@ def band_peaks(w: Windows, S_row, f_lo, f_hi, n_peaks=3):
     loc = np.nonzero((m[1:-1] >= m[:-2]) & (m[1:-1] > m[2:]))[0] + 1
     loc = loc[np.argsort(-m[loc])]
     out = []
-    sep = 3.0 * w.df
+    sep = 2.0 * _PEAK_HALF_BINS * w.df
     for j in loc:
         i = int(sel[j])
+        if out and mag[i] < _SIDELOBE * out[0][2]:
+            break
         f = _interp_peak(w, mag, i)
         if any(abs(f - q[0]) < sep for q in out):
             continue

@@ -255,6 +255,9 @@ def test_total_instability(tmp_path):
     assert kinds == ["synchronous", "Sub3", "TotalInstability"], ra.format_table(res)
     ti = _only(res, "TotalInstability")
     T = ra.auto_window(t, f_j)
+    s3 = _only(res, "Sub3")     # ends where TI starts: no sidelobe of the TI line counts as whirl
+    assert abs(s3["onset_time_s"] - 0.5) <= 0.25 * T and abs(s3["end_time_s"] - t_ti) <= 0.25 * T
+    assert s3["frequency_ratio"] == pytest.approx(0.9 * 0.5 * rho, rel=0.01)
     assert abs(ti["onset_time_s"] - t_ti) <= 0.25 * T
     assert ti["onset_speed_hz"] == pytest.approx(500 + 1000 * t_ti, abs=0.25 * T * 1000)
     assert ti["frequency_hz"] == pytest.approx(390.0, rel=0.005)
