@@ -68,9 +68,11 @@ def host(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def fmu(tmp_path_factory):
-    out = tmp_path_factory.getbasetemp() / "c_host_fmu"
-    path = build_registered("bearing", out)
-    unzipped = out / "unzipped"
+    out = tmp_path_factory.getbasetemp() / "bearing_fmu"  # shared with the other bearing FMU tests
+    path = out / "FloatingRingBearing.fmu"
+    if not path.is_file():
+        assert build_registered("bearing", out) == path
+    unzipped = out / "c_host_unzipped"
     if not unzipped.is_dir():
         with zipfile.ZipFile(path) as z:
             z.extractall(unzipped)
