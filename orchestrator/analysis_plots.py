@@ -377,6 +377,14 @@ def plot_campbell_tracks(run, stem, *, classified=None, result=None, n_modes=8, 
         ax.plot(S[fwd], f[fwd], "o", ms=3, color="C3", label="forward mode (rotor file bearings)")
         ax.plot(S[~fwd], f[~fwd], "s", ms=3, mfc="none", color="C0", label="backward mode")
         note = Path(path).name
+        stiff = [b for b in list(definition.bearings) + list(getattr(definition, "supports", ()))
+                 if any(v for row in b.k_matrix() for v in row)]
+        if not stiff:
+            note += ": no linear bearing/support stiffness in the rotor file, free-free modes only"
+        shown = np.isfinite(f) & (f <= 1.1 * top)
+        if not shown.any():
+            lowest = np.nanmin(f) if np.isfinite(f).any() else float("nan")
+            note += f"; lowest mode {lowest:.0f} Hz, above the plotted range"
     except Exception as exc:  # noqa: BLE001 - the measured tracks are still worth drawing
         note = f"no Campbell data: {type(exc).__name__}: {exc}"
     sp = np.linspace(0, top, 50)
@@ -391,7 +399,10 @@ def plot_campbell_tracks(run, stem, *, classified=None, result=None, n_modes=8, 
     ax.set_ylim(0, 1.1 * top)
     ax.set_xlabel("shaft speed [Hz]")
     ax.set_ylabel("frequency [Hz]")
-    ax.set_title(f"Campbell diagram with measured sub-synchronous tracks\n{note}", fontsize=9)
+    import textwrap
+
+    ax.set_title("Campbell diagram with measured sub-synchronous tracks\n" + "\n".join(textwrap.wrap(note, 95)),
+                 fontsize=8)
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=7, loc="upper left")
     fig.tight_layout()
