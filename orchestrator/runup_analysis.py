@@ -163,8 +163,14 @@ def _param(comps, comp, name):
 def load_run(results_dir) -> RunData:
     """Read the results and put together the signals the classification needs."""
     path = results_path(results_dir)
-    info = read_info(path)
-    r = load_results(path)
+    try:
+        info = read_info(path)
+        r = load_results(path)
+    except BlockingIOError as exc:
+        raise AnalysisError(f"cannot read {path}: it is locked by another process (is a run still "
+                            f"writing it?): {exc}") from None
+    except (OSError, KeyError) as exc:
+        raise AnalysisError(f"cannot read {path} as frb-cosim results: {type(exc).__name__}: {exc}") from None
     names = set(r.dtype.names) - {"time"}
     meta = info.get("metadata", {}) or {}
     bearings_meta = meta.get("bearings", {}) or {}

@@ -317,6 +317,11 @@ def test_failed_short_run_and_bad_input(tmp_path):
     del ch["rotor.omega"]
     with pytest.raises(ra.AnalysisError, match="rotor.omega"):
         ra.analyze(write_synthetic(tmp_path / "nospeed", t, ch))
+    bogus = tmp_path / "bogus"
+    bogus.mkdir()
+    (bogus / "results.h5").write_text("not an HDF5 file")
+    with pytest.raises(ra.AnalysisError, match="cannot read .* as frb-cosim results"):
+        ra.analyze(bogus)
     with pytest.raises(ValueError, match="unknown analysis option"):
         ra.analyze(out, threshold=0.3)
     with pytest.raises(ValueError, match="overlap"):
