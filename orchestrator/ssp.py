@@ -682,6 +682,23 @@ def _relpath(p: Path, base: Path) -> str:
         return p.as_posix()
 
 
+def _system_file_names(names) -> dict:
+    """SSP element name -> a component name the system file accepts (letters, digits,
+    underscore; unique)."""
+    out, used = {}, set()
+    for n in names:
+        base = re.sub(r"[^A-Za-z0-9_]", "_", n) or "component"
+        if not re.match(r"^[A-Za-z_]", base):
+            base = "c_" + base
+        cand, k = base, 1
+        while cand in used:
+            k += 1
+            cand = f"{base}_{k}"
+        used.add(cand)
+        out[n] = cand
+    return out
+
+
 def import_ssp(path, out, *, fmu_dir=None) -> Path:
     """Write the system of an .ssp/.ssd as the system file ``out`` (TOML); returns ``out``.
 
@@ -690,6 +707,7 @@ def import_ssp(path, out, *, fmu_dir=None) -> Path:
     loading it with :func:`orchestrator.system_file.load_system_text`.
     """
     ssp = read_ssp(path)
+    rename = _system_file_names(ssp.components)
     out = Path(out)
     if out.suffix.lower() != ".toml":
         raise ValueError(f"the system file name must end in .toml, got {out}")
@@ -738,14 +756,19 @@ def import_ssp(path, out, *, fmu_dir=None) -> Path:
         lines.append(f"# imported from {ssp.source_path.name} by frb-cosim ssp-import")
         if ssp.macro_step is None:
             lines.append("# the SSP gives no macro step: [simulation] macro_step is the default")
+        for n, m in rename.items():
+            if n != m:
+                lines.append(f"# SSP component {n!r} is component {m!r} here")
         lines.append("")
         for c in ssp.components.values():
             st = c.station if with_stations else None
-            lines += _component_toml(c.name, _relpath(fmu_paths[c.name], out_dir), c.parameters,
-                                     st, c.rotor if st else None, c.housing if with_stations else None)
+            rotor = rename.get(c.rotor, c.rotor) if st else None
+            housing = rename.get(c.housing, c.housing) if with_stations and c.housing else None
+            lines += _component_toml(rename[c.name], _relpath(fmu_paths[c.name], out_dir), c.parameters,
+                                     st, rotor, housing)
         for se, sc, ee, ec in explicit:
-            lines += ["[[connection]]", f"from = {_toml_value(se + '.' + sc)}",
-                      f"to = {_toml_value(ee + '.' + ec)}", ""]
+            lines += ["[[connection]]", f"from = {_toml_value(rename[se] + '.' + sc)}",
+                      f"to = {_toml_value(rename[ee] + '.' + ec)}", ""]
         lines.append(toml_text({"simulation": sim}))
         lines.append(toml_text(tables))
         return "\n".join(lines)
@@ -757,9 +780,9 @@ def import_ssp(path, out, *, fmu_dir=None) -> Path:
         trial = load_system_text(render(True, []), name=str(out), base_dir=out_dir)
         auto = {(c.src_component, c.src_variable, c.dst_component, c.dst_variable)
                 for c in trial.connections if trial.master.linear_implicit or c.kind != "linearization"}
-        given = set(all_conns)
+        given = {(rename[a], b, rename[c], d) for a, b, c, d in all_conns}
         if auto <= given:
-            text = render(True, [c for c in all_conns if c not in auto])
+            text = render(True, [c for c in all_conns if (rename[c[0]], c[1], rename[c[2]], c[3]) not in auto])
     if text is None:
         text = render(False, all_conns)
     load_system_text(text, name=str(out), base_dir=out_dir)  # what we write must load

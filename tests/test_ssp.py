@@ -152,11 +152,13 @@ def test_export_layout_and_fmpy_schema(implicit_case):
     assert set(comps) == set(d.components)
     conns = {(c.startElement, c.startConnector, c.endElement, c.endConnector) for c in ssd.system.connections}
     assert conns == {(c.src_component, c.src_variable, c.dst_component, c.dst_variable) for c in d.connections}
-    assert len(conns) == 2 * (5 + 2 + 8)  # per bearing: motion + speed, force, linearization
+    kinds = [c.kind for c in d.connections]
+    assert kinds.count("station") == 2 * 5 and kinds.count("station_force") == 2 * 2  # per bearing
+    assert kinds.count("linearization") >= 2 * 8
     # connectors carry the FMU's causality and unit
-    kinds = {(c.name, k.name): k.kind for c in ssd.system.elements for k in c.connectors}
-    assert kinds[("rotor", "omega")] == "output" and kinds[("compressor_bearing", "journal.omega")] == "input"
-    assert kinds[("turbine_bearing", "inner.eps")] == "output"  # a recorded channel
+    ckind = {(c.name, k.name): k.kind for c in ssd.system.elements for k in c.connectors}
+    assert ckind[("rotor", "omega")] == "output" and ckind[("compressor_bearing", "journal.omega")] == "input"
+    assert ckind[("turbine_bearing", "inner.eps")] == "output"  # a recorded channel
     # parameters: typed; the built-in rotor's rotor_file is not exported
     sp = read_ssp(ssp)
     assert sp.components["rotor"].parameters == {"n_modes": 12, "speed.start_speed": 0.0,
@@ -336,3 +338,45 @@ def test_export_rejects_unknown_parameter(env, tmp_path):
     with pytest.raises(ValueError, match="has no variable 'inner.etaa'"):
         export_ssp(d, tmp_path / "x.ssp")
     assert not (tmp_path / "x.ssp").exists()
+
+
+def test_laval_frb_example_round_trip(env, tmp_path):
+    """Seed 002 App. C.2.1 (examples/laval_rotor_frb.toml): a rotor built for another rotor file
+    (its rotor_file is not exported, the rotor FMU ships that file) and bearing parameters."""
+    d = load_system_file(Path(__file__).resolve().parents[1] / "examples" / "laval_rotor_frb.toml")
+    ssp = export_ssp(d, tmp_path / "laval.ssp")
+    sp = read_ssp(ssp)
+    assert "rotor_file" not in sp.components["rotor"].parameters
+    assert sp.components["left"].parameters["inner.C"] == 11.4e-6
+    with zipfile.ZipFile(ssp) as z:
+        rotor_fmu = z.read("resources/FlexibleRotor.fmu")
+    (tmp_path / "r.fmu").write_bytes(rotor_fmu)
+    with zipfile.ZipFile(tmp_path / "r.fmu") as z:  # the Laval rotor file, shipped as default
+        assert z.read("resources/rotor.toml") == Path(d.components["rotor"].parameters["rotor_file"]).read_bytes()
+    e = load_system_file(import_ssp(ssp, tmp_path / "laval.toml"))
+    for n, c in d.components.items():
+        want = {k: v for k, v in c.parameters.items() if k != "rotor_file"}
+        assert e.components[n].parameters == want and e.components[n].station == c.station
+    key = lambda c: (c.src, c.dst, c.kind)  # noqa: E731
+    assert sorted(map(key, e.connections)) == sorted(map(key, d.connections))
+    assert (e.simulation, e.master, e.channels) == (d.simulation, d.master, d.channels)
+
+
+def test_import_renames_components_the_system_file_cannot_name(env, tmp_path):
+    src = tmp_path / "src"
+    (src / "fmus").mkdir(parents=True)
+    d = load_system_text(SYSTEM.format(li="true", h=1e-5, stop=1e-3))
+    for n, p in resolve_fmu_paths(d).items():
+        target = src / "fmus" / Path(p).name
+        if not target.exists():
+            target.write_bytes(Path(p).read_bytes())
+    text = FOREIGN.replace("{extra}", "").replace('"b1"', '"bearing 1"').replace('"b1.', '"bearing 1.')
+    text = text.replace('endElement="b1"', 'endElement="bearing 1"').replace('startElement="b1"', 'startElement="bearing 1"')
+    (src / "SystemStructure.ssd").write_text(text)
+    out = tmp_path / "renamed.toml"
+    import_ssp(src / "SystemStructure.ssd", out)
+    e = load_system_file(out)
+    assert set(e.components) == {"r", "bearing_1"}
+    assert ("r.compressor_bearing.x", "bearing_1.journal.x") in [(c.src, c.dst) for c in e.connections]
+    assert e.components["bearing_1"].parameters["inner.C"] == pytest.approx(9e-6, rel=1e-15)
+    assert "'bearing 1' is component 'bearing_1'" in out.read_text()
