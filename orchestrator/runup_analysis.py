@@ -80,6 +80,8 @@ class AnalysisOptions:
     min_windows: int = 3               # shortest range, in windows above threshold
     max_gap: int = 2                   # windows below threshold bridged inside a range
     min_revolutions: float = 4.0       # windows with fewer shaft revolutions are not classified
+    jump_rel: float = 0.04             # inner whirl: a frequency jump above this fraction (and one
+                                       # bin) between windows is a bifurcation (Sub1 <-> Sub2)
 
     def check(self) -> "AnalysisOptions":
         def bad(name, why):
@@ -91,7 +93,7 @@ class AnalysisOptions:
         if not 0.0 <= self.overlap < 1.0:
             bad("overlap", "must be in [0, 1)")
         for name in ("rel_threshold", "floor_clearance", "floor_m", "prominence", "ti_eps", "sync_bins",
-                     "min_revolutions"):
+                     "min_revolutions", "jump_rel"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
                 bad(name, "must be a finite number >= 0")
@@ -706,9 +708,45 @@ def _speed_at(run: RunData, t) -> float:
     return float(np.interp(t, run.t, run.speed_hz))
 
 
+def _label_inner_segments(cl, members, amp, best, opt):
+    """Sub1 and Sub2 are different limit cycles, reached by a bifurcation in which the whirl jumps
+    from the conical to the translational mode (seed 002 sec. 1, step III), and so to another
+    frequency.  The inner-whirl windows are therefore cut into segments where the frequency jumps
+    by more than ``jump_rel`` (and one bin) from one window to the next; segments shorter than
+    ``min_windows`` join the one before.  Each segment takes the mode that the amplitude-weighted
+    majority of its first third (at least ``min_windows`` windows) shows.  Within one continuous
+    frequency track the label stays, even where the bearings' phase drifts through 90 deg, as it
+    does when the node of the mode moves across a bearing.  Relabels ``best[i].kind`` in place."""
+    df = cl.windows.df
+    segs = [[members[0]]]
+    for a, b in zip(members[:-1], members[1:]):
+        fa, fb = best[a].f, best[b].f
+        if abs(fb - fa) > max(opt.jump_rel * fa, df):
+            segs.append([b])
+        else:
+            segs[-1].append(b)
+    merged = []
+    for sg in segs:
+        if merged and len(sg) < opt.min_windows:
+            merged[-1].extend(sg)
+        else:
+            merged.append(sg)
+    if len(merged) > 1 and len(merged[0]) < opt.min_windows:
+        merged[1] = merged[0] + merged[1]
+        del merged[0]
+    for sg in merged:
+        head = sg[:max(opt.min_windows, len(sg) // 3)]
+        vote = sum(amp[i] * (1.0 if best[i].kind == "Sub2" else -1.0) for i in head)
+        label = "Sub2" if vote > 0 else "Sub1"
+        for i in sg:
+            best[i].kind = label
+
+
 def _split_by_kind(run, cl, members, amp, best, opt):
     """One merged range of a group as ranges of one kind each (inner whirl: Sub1/Sub2 by mode).
     Runs of windows of one kind shorter than ``min_windows`` join their longer neighbour."""
+    if any(best[i].kind in ("Sub1", "Sub2") for i in members):
+        _label_inner_segments(cl, members, amp, best, opt)
     runs = []
     for i in members:
         if runs and runs[-1][0] == best[i].kind:

@@ -353,3 +353,37 @@ def test_inner_and_outer_whirl_at_two_frequencies_is_not_total_instability(tmp_p
             assert r["onset_time_s"] == pytest.approx(0.3, abs=0.01) and r["end_time_s"] == pytest.approx(0.8, abs=0.01)
     assert _only(res, "Sub2")["amplitude_m"] == pytest.approx(8e-6, rel=0.04)
     assert _only(res, "Sub3")["amplitude_m"] == pytest.approx(20e-6, rel=0.04)
+
+
+def test_sub1_to_sub2_bifurcation_is_a_frequency_jump(tmp_path):
+    """Seed 002 sec. 1 (III): the inner whirl jumps from the conical mode (bearings in anti-phase)
+    to the translational mode (in phase) at a higher frequency: one Sub1 range, then one Sub2
+    range, split at the jump.  A whirl whose bearing phase drifts through 90 deg on one continuous
+    frequency track (the mode's node crossing a bearing) keeps its label."""
+    t, f_j, phi = runup(1.6)
+    ch = base_channels(t, f_j, phi)
+    t_jump = 0.9
+    for b, ph in (("left", 0.0), ("right", np.pi)):
+        add_whirl(ch, b, t, 0.55, 100.0, 1000.0, 3e-6, 0.3, t_jump, ph)
+    for b in ("left", "right"):
+        add_whirl(ch, b, t, 0.62, 100.0, 1000.0, 3e-6, t_jump, 1.4, 0.2)
+    res = ra.analyze(write_synthetic(tmp_path / "jump", t, ch))
+    T = ra.auto_window(t, f_j)
+    s1, s2 = _only(res, "Sub1"), _only(res, "Sub2")
+    assert abs(s1["onset_time_s"] - 0.3) <= 0.25 * T and abs(s2["end_time_s"] - 1.4) <= 0.25 * T
+    assert abs(s1["end_time_s"] - t_jump) <= 0.5 * T and s2["onset_time_s"] == pytest.approx(s1["end_time_s"])
+    assert s1["frequency_ratio"] == pytest.approx(0.55, rel=0.01)
+    assert s2["frequency_ratio"] == pytest.approx(0.62, rel=0.01)
+    # phase drift without a jump: right bearing amplitude goes 1 -> -0.6 of the left one
+    t, f_j, phi = runup(1.2)
+    ch = base_channels(t, f_j, phi)
+    add_whirl(ch, "left", t, 0.6, 100.0, 1000.0, 3e-6, 0.2, 1.0)
+    g = _gate(t, 0.2, 1.0)
+    s = np.clip((t - 0.2) / 0.8, 0, 1)
+    psi = 2 * np.pi * 0.6 * (100.0 * t + 500.0 * t ** 2)
+    z = 3e-6 * g * (1 - 1.6 * s) * np.exp(1j * psi)
+    ch["rotor.right_bearing.x"] += z.real
+    ch["rotor.right_bearing.y"] += z.imag
+    res = ra.analyze(write_synthetic(tmp_path / "drift", t, ch))
+    subs = [r["kind"] for r in res["ranges"] if r["kind"] != "synchronous"]
+    assert subs == ["Sub2"], ra.format_table(res)
