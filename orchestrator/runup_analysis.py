@@ -25,7 +25,9 @@ Method (docs/analysis.md explains it with the choices and tolerances):
    plain-bearing oil whirl is near 0.5 omega_J, seed 002 App. C.1).  Inner whirl is Sub1 when it
    excites the conical mode, Sub2 for the translational mode: the conical part (z_2 - z_1)/2 of
    the two bearings' whirl at that frequency is larger than the translational part (z_1 + z_2)/2,
-   i.e. their phase differs by more than 90 deg.  Outer whirl is Sub3.  Total Instability
+   i.e. their phase differs by more than 90 deg; the label is decided per segment of an inner
+   whirl range between frequency jumps (the Sub1 -> Sub2 bifurcation), by the majority of the
+   segment's first third.  Outer whirl is Sub3.  Total Instability
    (seed 002 sec. 3, App. C.2.2): a sub-synchronous component with the inner and outer film
    eccentricities of one bearing both above ``ti_eps`` (window mean) and, when the ring position
    is recorded, the inner film (journal - ring) and outer film (ring - bore) whirling at one
