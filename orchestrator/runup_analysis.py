@@ -43,7 +43,6 @@ from __future__ import annotations
 
 import json
 import math
-import warnings
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 
