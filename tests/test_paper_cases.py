@@ -181,3 +181,34 @@ def test_c22_total_instability_whirls_at_the_rotor_natural_frequency(env, tmp_pa
     assert fs > 1.25 * (0.5 * f_ring) and fs < 0.3 * (0.5 * (n + f_ring))
     assert np.mean(r["left.inner.eps"][late]) > 0.8
     assert np.mean(r["left.outer.eps"][late]) > 0.9
+
+
+# ---------------------------------------------------------------- seed 003, default turbocharger
+
+S3_CHANNELS = ["rotor.omega", "rotor.compressor_nose.x", "turbine_bearing.inner.eps", "turbine_bearing.ring.omega"]
+
+
+def test_seed003_large_unbalance_suppresses_the_subsynchronous_whirl(env, tmp_path):
+    """Full run-ups (validation/REPORT.md): with 0.05 g mm per wheel the inner-film whirl (Sub1,
+    conical) is there from 24 000 to 88 000 rpm, with 0.2 and 0.4 g mm it is not (seed 003
+    Sec. 4: larger unbalance suppresses the sub-synchronous components). At 39 000 rpm the same
+    rotor with 0.05 g mm whirls near 0.5 (omega_J + omega_R) with a sub-synchronous amplitude
+    above its 1x, while with 0.4 g mm the sub-synchronous part is below 2 % of the 1x, which
+    grows in proportion to the unbalance (8x)."""
+    n = 650.0
+    out = {}
+    for level, scale in (("0.05", 0.25), ("0.4", 2.0)):
+        r = run_at_speed("seed003_unbalance_0p2.toml", n, 0.12, tmp_path / level, S3_CHANNELS,
+                         unbalance_scale=scale)
+        f, a = tail_spectrum(r, "rotor.compressor_nose.x", 0.07)
+        fs, asub = peak(f, a, 20.0, 0.85 * n)
+        late = r["time"] > 0.07
+        f_ring = float(np.mean(r["turbine_bearing.ring.omega"][late])) / (2 * math.pi)
+        out[level] = (fs, asub, line_amp(f, a, n, 30.0), r["turbine_bearing.inner.eps"][late].max(), f_ring)
+    fs, asub, a1, eps, f_ring = out["0.05"]
+    assert asub > a1 and eps > 0.4
+    assert 0.8 * 0.5 * (n + f_ring) < fs < 1.05 * 0.5 * (n + f_ring)   # inner-film whirl
+    fs4, asub4, a14, eps4, _ = out["0.4"]
+    assert asub4 < 0.02 * a14
+    assert a14 == pytest.approx(8.0 * a1, rel=0.35)
+    assert asub4 < 0.05 * asub

@@ -195,9 +195,14 @@ def product_analysis(run_dir: Path):
 
 
 def own_track(d: dict, signal: str, window_s: float):
+    """Block spectra of ``signal`` with the 1x removed by least squares (shaft angle from the
+    integrated rotor.omega), for the waterfall; the sub-synchronous track (largest line below
+    0.85 x) and the 1x amplitude of every block."""
     speed = d["rotor.omega"] / (2 * math.pi)
-    sg = spectra.spectrogram(d["time"], d[signal], speed, window_s=window_s, hop_s=window_s / 2)
-    return sg, spectra.subsync_track(sg, max_ratio=0.92)
+    phi = spectra.shaft_angle(d["time"], d["rotor.omega"])
+    sg_raw = spectra.spectrogram(d["time"], d[signal], speed, window_s=window_s, hop_s=window_s / 2)
+    sg = spectra.spectrogram(d["time"], d[signal], speed, window_s=window_s, hop_s=window_s / 2, phi=phi)
+    return sg_raw, spectra.subsync_track(sg, max_ratio=0.85)
 
 
 def time_at_speed(d, hz):
@@ -445,7 +450,7 @@ def measure_seed003(cases, runs: Path) -> dict:
             continue
         d = load(run_dir)
         res, table = product_analysis(run_dir)
-        sg, tr = own_track(d, c.signal, window_s=0.02)
+        sg, tr = own_track(d, c.signal, window_s=0.04)
         out[c.key] = {"case": c, "data": d, "res": res, "table": table, "sg": sg, "tr": tr}
     return out
 

@@ -5,6 +5,8 @@ the validation measures the physics with a second, simple tool:
 
 * :func:`amplitude_spectrum`: one-sided amplitude spectrum of a Hann-windowed block [m];
 * :func:`spectrogram`: block spectra along a record with the mean shaft speed of each block;
+  given the shaft angle, the 1x component (with the run-up's chirp) is removed from each block
+  by least squares first and its amplitude kept;
 * :func:`subsync_track`: per block, the largest spectral peak below ``max_ratio`` x shaft speed
   (the sub-synchronous component) and the 1x amplitude;
 * :func:`whirl_ranges`: time ranges in which the sub-synchronous peak dominates (amplitude above
@@ -46,11 +48,21 @@ class Spectrogram:
     speed_hz: np.ndarray     # mean shaft speed of each block [Hz]
     freq_hz: np.ndarray      # frequency axis [Hz]
     amp: np.ndarray          # (blocks, frequencies) amplitudes [unit of the signal]
+    sync_amp: np.ndarray | None = None   # 1x amplitude per block (least squares), if phi given
 
 
-def spectrogram(t, x, speed_hz, window_s=0.04, hop_s=None) -> Spectrogram:
+def shaft_angle(t, omega):
+    """Shaft angle [rad] by trapezoidal integration of the shaft speed omega [rad/s]."""
+    t = np.asarray(t, float)
+    omega = np.asarray(omega, float)
+    return np.concatenate([[0.0], np.cumsum(0.5 * (omega[1:] + omega[:-1]) * np.diff(t))])
+
+
+def spectrogram(t, x, speed_hz, window_s=0.04, hop_s=None, phi=None) -> Spectrogram:
     """Hann-windowed block spectra of x (blocks of ``window_s``, stepped by ``hop_s``, default
-    window/2) with the block-mean shaft speed ``speed_hz`` [Hz]."""
+    window/2) with the block-mean shaft speed ``speed_hz`` [Hz]. With the shaft angle ``phi``
+    [rad], each block's 1x part ``a cos(phi) + b sin(phi)`` is fitted (least squares, with a
+    constant) and removed before the transform; ``sync_amp`` holds ``hypot(a, b)``."""
     t = np.asarray(t, float)
     x = np.asarray(x, float)
     speed_hz = np.asarray(speed_hz, float)
@@ -66,12 +78,19 @@ def spectrogram(t, x, speed_hz, window_s=0.04, hop_s=None) -> Spectrogram:
     amp = np.empty((starts.size, freqs.size))
     tc = np.empty(starts.size)
     sp = np.empty(starts.size)
+    sync = None if phi is None else np.empty(starts.size)
     for k, a in enumerate(starts):
         seg = x[a:a + n]
+        if phi is not None:
+            ph = np.asarray(phi[a:a + n], float)
+            basis = np.column_stack([np.cos(ph), np.sin(ph), np.ones(n)])
+            coef = np.linalg.lstsq(basis, seg, rcond=None)[0]
+            seg = seg - basis @ coef
+            sync[k] = float(np.hypot(coef[0], coef[1]))
         amp[k] = 2.0 * np.abs(np.fft.rfft((seg - seg.mean()) * w)) / w.sum()
         tc[k] = t[a:a + n].mean()
         sp[k] = speed_hz[a:a + n].mean()
-    return Spectrogram(tc, sp, freqs, amp)
+    return Spectrogram(tc, sp, freqs, amp, sync)
 
 
 @dataclass
@@ -85,7 +104,8 @@ class SubsyncTrack:
 
 def subsync_track(sg: Spectrogram, max_ratio=0.8, min_freq_hz=None) -> SubsyncTrack:
     """Per block of ``sg``: the largest peak with frequency in (min_freq_hz, max_ratio x speed)
-    and the synchronous (1x) amplitude. ``min_freq_hz`` defaults to 3 frequency bins."""
+    and the synchronous (1x) amplitude (the least-squares one if ``sg`` has it, else the largest
+    line within +-8 % of the shaft speed). ``min_freq_hz`` defaults to 3 frequency bins."""
     f = sg.freq_hz
     df = f[1] - f[0]
     lo = 3 * df if min_freq_hz is None else min_freq_hz
@@ -99,6 +119,9 @@ def subsync_track(sg: Spectrogram, max_ratio=0.8, min_freq_hz=None) -> SubsyncTr
         if band.any():
             i = np.argmax(np.where(band, sg.amp[k], -1.0))
             sub_f[k], sub_a[k] = f[i], sg.amp[k, i]
+        if sg.sync_amp is not None:
+            syn_a[k] = sg.sync_amp[k]
+            continue
         near = np.abs(f - s) <= max(0.08 * s, 1.5 * df)
         if near.any():
             syn_a[k] = sg.amp[k, near].max()
