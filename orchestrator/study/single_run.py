@@ -39,10 +39,15 @@ def run(run_dir: Path) -> dict:
                              f"was started (fingerprint {study.fingerprint()} != {spec['fingerprint']})")
 
         definition, _ = apply_values(study, spec["values"], run_dir)
-        # FMUs of the system as the study file gives it: an edited rotor file keeps the stations
-        # and probes of its base file, so the rotor FMU built for that base file runs it (its
-        # rotor_file parameter names the edited copy); no build per run
-        paths = resolve_fmu_paths(study.system, spec.get("fmu_dir"))
+        # the FMUs the study process built for the system as the study file gives it (every run
+        # of a study uses the same builds, even if the sources change meanwhile); an edited
+        # rotor file keeps the stations and probes of its base file, so the rotor FMU built for
+        # that base file runs it (its rotor_file parameter names the edited copy)
+        given = spec.get("fmu_paths") or {}
+        if given and all(Path(v).is_file() for v in given.values()) and set(given) == set(study.system.components):
+            paths = {k: Path(v) for k, v in given.items()}
+        else:  # not visible here (another file system): build or find them in the cache
+            paths = resolve_fmu_paths(study.system, spec.get("fmu_dir"))
         stage = "simulation"
         summary = run_system(definition, run_dir, progress=False, paths=paths)
         record.update(sim_status=summary.status, sim_wall_time_s=round(summary.wall_time, 3), steps=summary.steps)
