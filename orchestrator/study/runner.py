@@ -323,7 +323,7 @@ def run_study(study: StudyDefinition, out_dir, *, scheduler: str | None = None, 
     if pending:
         specs = [{"run_id": rid, "index": i, "values": values, "run_dir": str(runs / rid),
                   "study_text": study.source_text, "study_name": str(study.path or "<study>"),
-                  "study_base_dir": str(study.path.parent if study.path else Path.cwd()),
+                  "study_base_dir": str(study.base_dir or Path.cwd()),
                   "fingerprint": meta["fingerprint"], "fmu_dir": fmu_dir, "timeout_s": study.timeout_s,
                   "fmu_paths": {k: str(v) for k, v in paths.items()}}
                  for i, rid, values in pending]

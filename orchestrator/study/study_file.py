@@ -162,6 +162,7 @@ class StudyDefinition:
     analysis: dict = field(default_factory=dict)
     timeout_s: float | None = None
     fixed: tuple = ()                   # (Target, value) set in every run
+    base_dir: Path | None = None        # relative paths of the study file resolve against it
 
     @property
     def parameter_names(self) -> list[str]:
@@ -429,7 +430,7 @@ def load_study_text(text: str, name: str = "<string>", base_dir=None, _path=None
 
     study = StudyDefinition(_path, text, title or system.title, system, Path(system_path), tuple(parameters),
                             sampling, tuple(responses), sim, dict(adoc),
-                            None if timeout is None else float(timeout), tuple(fixed))
+                            None if timeout is None else float(timeout), tuple(fixed), base)
     study.design()  # sampling errors now, not at run time
     return study
 
