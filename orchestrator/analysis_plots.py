@@ -209,7 +209,10 @@ def plot_film_channels(run, stem, quantity, *, result=None, formats=FORMATS) -> 
         else:
             ax.axhline(0.0, color="k", lw=0.6)
             ax.plot(sp, sp, ":", color="0.5", lw=0.8, label="shaft speed")
-            ax.set_ylabel("effective angular velocity [Hz]")
+            # d(delta)/dt is singular where a film passes through eps = 0: clip those spikes
+            top = max(float(np.max(sp)), 1.0)
+            ax.set_ylim(-1.6 * top, 1.6 * top)
+            ax.set_ylabel("effective angular velocity [Hz]\n(clipped at +-1.6 x top speed)")
         ax.set_xlabel("shaft speed [Hz]")
         ax.set_title(b.name)
         ax.grid(True, lw=0.3)
