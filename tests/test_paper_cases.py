@@ -129,7 +129,7 @@ def test_c21_inner_whirl_at_half_journal_plus_ring_speed(env, tmp_path):
     near 0.5 (omega_J + omega_R) (seed 002 App. A.2) with the ring speed of this run, clearly
     apart from the outer film's 0.5 omega_R, and the inner film carries it (large inner eps)."""
     n = 1200.0
-    r = run_at_speed("laval_rotor_frb.toml", n, 0.1, tmp_path / "inner", C21_CHANNELS)
+    r = run_at_speed("laval_rotor_c21_frb.toml", n, 0.1, tmp_path / "inner", C21_CHANNELS)
     late = r["time"] > 0.05
     f_ring = float(np.mean(r["left.ring.omega"][late])) / (2 * math.pi)
     f, a = tail_spectrum(r, "rotor.disk_centre.x", 0.05)
@@ -147,7 +147,7 @@ def test_c21_outer_whirl_at_half_ring_speed_after_inner_passed(env, tmp_path):
     at 1900 Hz): at 3800 Hz the whirl is at 0.5 omega_R and the outer film carries it while the
     inner film stays near its equilibrium."""
     n = 3800.0
-    r = run_at_speed("laval_rotor_frb.toml", n, 0.2, tmp_path / "outer", C21_CHANNELS)
+    r = run_at_speed("laval_rotor_c21_frb.toml", n, 0.2, tmp_path / "outer", C21_CHANNELS)
     late = r["time"] > 0.12
     f_ring = float(np.mean(r["left.ring.omega"][late])) / (2 * math.pi)
     f, a = tail_spectrum(r, "rotor.disk_centre.x", 0.12)

@@ -6,7 +6,7 @@ Cases (issue 6, "Reproduce the papers"):
 * ``c1``: seed 002 App. C.1, Laval rotor in plain bearings with external damping
   (examples/laval_rotor_plain_bearings.toml): onset of oil whirl, passed through;
 * ``c21``: seed 002 App. C.2.1, Laval rotor in floating ring bearings
-  (examples/laval_rotor_frb.toml): inner whirl, passed through, then outer whirl;
+  (examples/laval_rotor_c21_frb.toml): inner whirl, passed through, then outer whirl;
 * ``c22``: seed 002 App. C.2.2, Laval rotor reaching Total Instability
   (examples/laval_total_instability.toml): whirl frequency jumping to sqrt(c/m) = 390 Hz;
 * ``seed003``: seed 003 unbalance levels 0.05, 0.1, 0.2, 0.4 g mm on the default turbocharger
@@ -75,7 +75,7 @@ LAVAL_CASES = [
          "Seed 002 App. C.1: Laval rotor in plain bearings, d_ex = 90 N s/m",
          "rotor.disk_centre.x", "left",
          {"resonance_s": 2.7, "onset_s": 3.7, "stable_again_s": 5.9}),
-    Case("c21", "examples/laval_rotor_frb.toml",
+    Case("c21", "examples/laval_rotor_c21_frb.toml",
          "Seed 002 App. C.2.1: Laval rotor in floating ring bearings (no Total Instability)",
          "rotor.disk_centre.x", "left",
          {"inner_onset_s": 2.9, "inner_end_s": 4.8, "outer_onset_s": 6.7}),
