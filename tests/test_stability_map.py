@@ -202,3 +202,66 @@ def test_bad_inputs():
         stability_map(d, {"left_bearing": {}, "right_bearing": {}}, [2000.0, 1000.0])
     with pytest.raises(ValueError, match="gravity"):
         static_journal_loads(d, -1.0)
+
+
+def _pencil(t, z, order):
+    """Continuous-time eigenvalues of the sampled complex signal z(t) (matrix pencil)."""
+    n = len(z)
+    L = n // 2
+    Y = np.array([z[i:i + L + 1] for i in range(n - L)])
+    _, _, vh = np.linalg.svd(Y, full_matrices=False)
+    V = vh.conj().T[:, :order]
+    zs = np.linalg.eigvals(np.linalg.pinv(V[:-1]) @ V[1:])
+    lam = np.log(zs) / (t[1] - t[0])
+    return lam.real - 1j * lam.imag          # the pencil of this Hankel layout is conjugated
+
+
+@pytest.mark.parametrize("case", ["plain_short", "floating_ring"])
+def test_eigenvalue_matches_nonlinear_time_integration(case):
+    """Above the threshold a small perturbation of the equilibrium grows at the least stable
+    eigenvalue of the map: integrate the bearing core's nonlinear film forces in time (rigid
+    rotor, one bearing per journal, spins held as in the linearization) and fit the growth
+    and whirl frequency of the journal orbit."""
+    from scipy.integrate import solve_ivp
+
+    from fmu_bearing.frb_equilibrium import FilmModel, bearing_equilibrium
+
+    if case == "plain_short":
+        params, m, w = {"ring.fixed": True, "film_model": "short", "contact.eps": 0.99}, 1.0, 4136.5
+    else:
+        params, m, w = {}, 0.1, 5000.0
+    d = load_rotor_text(RIGID_ROTOR.replace("mass = 1.0", f"mass = {m}"))
+    smap = stability_map(d, {"a": params, "b": params}, [w], gravity=G, n_modes=8)
+    lam = max((md.eigenvalue for md in smap.points[0].modes), key=lambda v: v.real)
+    assert lam.real > 0
+    fm = FilmModel(dict(params, gravity=G))
+    load = np.array([0.0, -m * G])
+    eq = bearing_equilibrium(fm, w, load, ring_gravity=(0.0, -G))
+    C = fm.p["inner.C"]
+    if case == "plain_short":
+        def rhs(t, s):
+            f = fm.inner_force(s[0:2], s[2:4], w, 0.0)
+            return [s[2], s[3], (f[0] + load[0]) / m, (f[1] + load[1]) / m]
+        s0 = [eq.journal[0] + 1e-4 * C, eq.journal[1], 0.0, 0.0]
+        method, order = "DOP853", 2
+    else:
+        mr = fm.m_ring
+
+        def rhs(t, s):
+            fi, fo, _ = fm.evaluate(s[0:2], s[2:4], w, s[4:6], s[6:8], eq.omega_ring)
+            return [s[2], s[3], (fi[0] + load[0]) / m, (fi[1] + load[1]) / m,
+                    s[6], s[7], (fo[0] - fi[0]) / mr, (fo[1] - fi[1]) / mr - G]
+        s0 = [eq.journal[0] + 1e-4 * C, eq.journal[1], 0.0, 0.0, eq.ring[0], eq.ring[1], 0.0, 0.0]
+        method, order = "Radau", 4
+    T = 4.5 / lam.real
+    sol = solve_ivp(rhs, (0.0, T), s0, method=method, rtol=1e-6 if method == "Radau" else 1e-10,
+                    atol=1e-14, dense_output=True)
+    assert sol.status == 0
+    t = np.linspace(0.3 * T, T, 600)
+    s = sol.sol(t)
+    dev = (s[0] - eq.journal[0]) + 1j * (s[1] - eq.journal[1])
+    assert np.abs(dev).max() < 0.02 * C                    # still a small perturbation
+    fit = _pencil(t, dev, order)
+    best = fit[np.argmin(np.abs(fit - lam))]
+    assert best.real == pytest.approx(lam.real, rel=0.01)
+    assert best.imag == pytest.approx(lam.imag, rel=0.002)
