@@ -87,6 +87,19 @@ def spectrogram(t, x, speed_hz, window_s=None, overlap=0.75, max_windows=400):
     return tu[starts] + 0.5 * (n - 1) * dt, sp, freqs, amp
 
 
+def pool_columns(freqs, amp, n_max=900):
+    """At most n_max frequency columns for display: the maximum over groups of adjacent bins (a
+    peak keeps its height; only where it is drawn coarsens)."""
+    n = freqs.size
+    if n <= n_max:
+        return freqs, amp
+    p = int(math.ceil(n / n_max))
+    m = (n // p) * p
+    f = freqs[:m].reshape(-1, p).mean(axis=1)
+    a = amp[:, :m].reshape(amp.shape[0], -1, p).max(axis=2)
+    return f, a
+
+
 def plot_waterfall(t, x, speed_hz, stem, *, title="", label="amplitude", scale=1e6, unit="um",
                    window_s=None, tracks=None, n_lines=40, formats=FORMATS, fmax=None) -> list[Path]:
     """3-D waterfall and top view of ``x`` against shaft speed, 1x and 0.5x order lines.
@@ -107,8 +120,9 @@ def plot_waterfall(t, x, speed_hz, stem, *, title="", label="amplitude", scale=1
     fig = plt.figure(figsize=(13, 5.2))
     ax3 = fig.add_subplot(1, 2, 1, projection="3d")
     rows = np.linspace(0, len(sp) - 1, min(n_lines, len(sp))).round().astype(int)
+    fs, amp_s = pool_columns(freqs[sel], amp[:, sel])
     for k in rows:
-        ax3.plot(freqs[sel], np.full(sel.sum(), sp[k]), amp[k, sel], lw=0.5, color="tab:blue", rasterized=True)
+        ax3.plot(fs, np.full(fs.size, sp[k]), amp_s[k], lw=0.5, color="tab:blue", rasterized=True)
     for m, style, color in ((1.0, "--", "tab:red"), (0.5, ":", "tab:orange")):
         s_end = min(top, fmax / m)          # order line up to the frequency limit
         ax3.plot([0, m * s_end], [0, s_end], [0, 0], style, color=color, lw=0.9)
@@ -118,9 +132,9 @@ def plot_waterfall(t, x, speed_hz, stem, *, title="", label="amplitude", scale=1
     ax3.set_xlim(fmin, fmax)
     ax3.view_init(elev=35, azim=-60)
     ax = fig.add_subplot(1, 2, 2)
-    a = amp[:, sel]
+    a = amp_s
     floor = max(float(a.max()) * 1e-4, 1e-30)
-    mesh = ax.pcolormesh(freqs[sel], sp, np.log10(np.maximum(a, floor)), shading="auto", cmap="viridis",
+    mesh = ax.pcolormesh(fs, sp, np.log10(np.maximum(a, floor)), shading="auto", cmap="viridis",
                          rasterized=True)
     fig.colorbar(mesh, ax=ax, label=f"log10 {label} [{unit}]")
     s = np.linspace(0, top, 50)
@@ -312,9 +326,9 @@ def plot_force_spectra(run, stem, *, window_s=None, formats=FORMATS) -> list[Pat
             continue
         _, sp, freqs, amp = sg
         sel = freqs <= 2.2 * max(top, 1.0)
-        a = amp[:, sel]
+        fs, a = pool_columns(freqs[sel], amp[:, sel])
         floor = max(float(a.max()) * 1e-4, 1e-30)
-        mesh = ax.pcolormesh(freqs[sel], sp, np.log10(np.maximum(a, floor)), shading="auto", cmap="magma",
+        mesh = ax.pcolormesh(fs, sp, np.log10(np.maximum(a, floor)), shading="auto", cmap="magma",
                              rasterized=True)
         fig.colorbar(mesh, ax=ax, label="log10 force amplitude [N]")
         s = np.linspace(0, top, 50)

@@ -105,3 +105,12 @@ def test_missing_channels_skip_plots_and_unknown_channel_is_an_error(tmp_path):
     assert "waterfall_left_whirl.png" in names and (out / "analysis" / "campbell.png").is_file()
     with pytest.raises(KeyError, match="left.journal.Fy was not recorded"):
         ap.analysis_plots(out, channels=["left.journal.Fy"], formats=("png",), campbell_speeds=2)
+
+
+def test_pool_columns_keeps_peak_heights():
+    f = np.linspace(0, 1000, 4001)
+    a = np.zeros((2, f.size))
+    a[0, 1234] = 7.0
+    fp, ap_ = ap.pool_columns(f, a, 900)
+    assert fp.size <= 900 and ap_.shape == (2, fp.size)
+    assert ap_[0].max() == 7.0 and abs(fp[np.argmax(ap_[0])] - f[1234]) < 1.0
