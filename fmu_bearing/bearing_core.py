@@ -36,6 +36,7 @@ _SOURCE = {
     "journal.dFx_dx": _L + 0, "journal.dFx_dy": _L + 1, "journal.dFy_dx": _L + 2,
     "journal.dFy_dy": _L + 3, "journal.dFx_dvx": _L + 4, "journal.dFx_dvy": _L + 5,
     "journal.dFy_dvx": _L + 6, "journal.dFy_dvy": _L + 7,
+    "journal.Fx_drift": rd.OFF_DRIFT, "journal.Fy_drift": rd.OFF_DRIFT + 1,
     "inner.contact": _I + R_CONTACT, "outer.contact": _O + R_CONTACT,
 }
 GATHER = np.array([_SOURCE[n] for n in OUTPUT_NAMES], dtype=np.int64)
@@ -91,6 +92,7 @@ class FloatingRingBearingCore:
         pv[rd.P_MODEL] = self.model
         pv[rd.P_H_SUB] = p["max_substep"]
         pv[rd.P_INPUTS_AT] = 0.0 if p["inputs_at"] == "step_start" else 1.0
+        pv[rd.P_LIN] = 1.0 if p["linearization"] == "step" else 0.0
         self._geometry("inner", pk[rd.OFF_GI:rd.OFF_GO])
         self._geometry("outer", pk[rd.OFF_GO:rd.OFF_SCALE])
         c = max(p["inner.C"], p["outer.C"])

@@ -72,6 +72,11 @@ PARAMETERS = (
          "'step_start': inputs are the state at the step start (extrapolated linearly); "
          "'step_end': inputs are the state at the step end (cubic Hermite from the previous inputs)"),
     Spec("max_substep", "Real", "s", 5.0e-6, "largest internal integration sub-step"),
+    Spec("linearization", "String", None, "step",
+         "journal.dF.. and journal.F*_drift outputs: 'step' (over the next macro step of the length "
+         "just taken, with the ring's and mount's own linearized dynamics in it; what the rotor's "
+         "linear-implicit step needs; with inputs_at = step_start it acts as ring_held) or "
+         "'ring_held' (film derivatives with the ring state frozen, no drift)"),
 )
 
 INPUTS = (
@@ -108,14 +113,18 @@ OUTPUTS = (
     Spec("inner.p_max", "Real", "Pa", 0.0, "inner film peak pressure (finite film model)"),
     Spec("outer.p_max", "Real", "Pa", 0.0, "outer film peak pressure (finite film model)"),
     Spec("power_loss", "Real", "W", 0.0, "power dissipated in both films (and contacts)"),
-    Spec("journal.dFx_dx", "Real", "N/m", 0.0, "linearization d(journal.Fx)/d(journal.x), ring held"),
-    Spec("journal.dFx_dy", "Real", "N/m", 0.0, "linearization d(journal.Fx)/d(journal.y), ring held"),
-    Spec("journal.dFy_dx", "Real", "N/m", 0.0, "linearization d(journal.Fy)/d(journal.x), ring held"),
-    Spec("journal.dFy_dy", "Real", "N/m", 0.0, "linearization d(journal.Fy)/d(journal.y), ring held"),
-    Spec("journal.dFx_dvx", "Real", "N.s/m", _SQUEEZE_AT_REST, "linearization d(journal.Fx)/d(journal.vx), ring held"),
-    Spec("journal.dFx_dvy", "Real", "N.s/m", 0.0, "linearization d(journal.Fx)/d(journal.vy), ring held"),
-    Spec("journal.dFy_dvx", "Real", "N.s/m", 0.0, "linearization d(journal.Fy)/d(journal.vx), ring held"),
-    Spec("journal.dFy_dvy", "Real", "N.s/m", _SQUEEZE_AT_REST, "linearization d(journal.Fy)/d(journal.vy), ring held"),
+    Spec("journal.dFx_dx", "Real", "N/m", 0.0, "linearization d(journal.Fx)/d(journal.x) (see parameter linearization)"),
+    Spec("journal.dFx_dy", "Real", "N/m", 0.0, "linearization d(journal.Fx)/d(journal.y) (see parameter linearization)"),
+    Spec("journal.dFy_dx", "Real", "N/m", 0.0, "linearization d(journal.Fy)/d(journal.x) (see parameter linearization)"),
+    Spec("journal.dFy_dy", "Real", "N/m", 0.0, "linearization d(journal.Fy)/d(journal.y) (see parameter linearization)"),
+    Spec("journal.dFx_dvx", "Real", "N.s/m", _SQUEEZE_AT_REST, "linearization d(journal.Fx)/d(journal.vx) (see parameter linearization)"),
+    Spec("journal.dFx_dvy", "Real", "N.s/m", 0.0, "linearization d(journal.Fx)/d(journal.vy) (see parameter linearization)"),
+    Spec("journal.dFy_dvx", "Real", "N.s/m", 0.0, "linearization d(journal.Fy)/d(journal.vx) (see parameter linearization)"),
+    Spec("journal.dFy_dvy", "Real", "N.s/m", _SQUEEZE_AT_REST, "linearization d(journal.Fy)/d(journal.vy) (see parameter linearization)"),
+    Spec("journal.Fx_drift", "Real", "N", 0.0, "change of journal.Fx over the next macro step at fixed "
+         "journal motion, from the ring's and mount's own motion (linearization = step; else 0)"),
+    Spec("journal.Fy_drift", "Real", "N", 0.0, "change of journal.Fy over the next macro step at fixed "
+         "journal motion (linearization = step; else 0)"),
     Spec("inner.contact", "Boolean", None, False, "inner film in contact (eps > contact.eps)"),
     Spec("outer.contact", "Boolean", None, False, "outer film in contact (eps > contact.eps)"),
 )
@@ -124,6 +133,7 @@ PARAMETER_DEFAULTS = {s.name: s.default for s in PARAMETERS}
 FILM_MODELS = ("finite", "short")
 VISCOSITY_MODELS = ("constant", "vogel")
 INPUTS_AT = ("step_start", "step_end")
+LINEARIZATIONS = ("step", "ring_held")
 
 
 def validate_parameters(values: dict, b_over_d_range: tuple[float, float] | None = None) -> dict:
@@ -166,6 +176,8 @@ def validate_parameters(values: dict, b_over_d_range: tuple[float, float] | None
                          f"got {p['viscosity_model']!r}")
     if p["inputs_at"] not in INPUTS_AT:
         raise ValueError(f"parameter inputs_at must be one of {INPUTS_AT}, got {p['inputs_at']!r}")
+    if p["linearization"] not in LINEARIZATIONS:
+        raise ValueError(f"parameter linearization must be one of {LINEARIZATIONS}, got {p['linearization']!r}")
     if not 0.0 < p["contact.eps"] < (0.99 if p["film_model"] == "finite" else 0.999):
         raise ValueError(f"parameter contact.eps must be in (0, 0.99) for the finite film "
                          f"(table limit), got {p['contact.eps']}")

@@ -37,8 +37,8 @@ from .film_global import (N_GEOM, N_RES, R_DISS, R_FX, R_FY, R_TB, R_TJ, ST_OK,
 N_STATE = 9
 # scalar parameters
 (P_MR, P_JR, P_FIXED, P_ELASTIC, P_KX, P_KY, P_DX, P_DY, P_MB, P_G, P_MODEL,
- P_H_SUB, P_INPUTS_AT) = range(13)
-N_PARAM = 13
+ P_H_SUB, P_INPUTS_AT, P_LIN) = range(14)
+N_PARAM = 14
 # journal input vector: x, y, vx, vy, omega ; housing: x, y, vx, vy
 N_JOURNAL, N_HOUSING = 5, 4
 
@@ -509,6 +509,95 @@ def outputs(p, gi, go, model, ci, dui, dai, emi, co, duo, dao, emo, j0, j1, h0, 
     return ST_OK
 
 
+@nb.njit(cache=True)
+def step_linearization(p, gi, go, model, ci, dui, dai, emi, co, duo, dao, emo, j0, j1, h0, h1,
+                       big_h, y, scale, active, lin, drift, scratch):
+    """Linearization of the journal force over the next macro step H, with the ring's (and
+    mount's) own dynamics in it (``linearization = "step"``, docs/bearing_model.md).
+
+    With z the active ring/mount states, u = (x, y, vx, vy) of the journal and, at the step
+    end just reached, z' = f(z, u), F = F(z, u), A = df/dz, B = df/du, F_z = dF/dz and F_u =
+    dF/du (forward differences), one trapezoidal step of the linearized states over H from
+    the current state with the journal moved by du at its end gives
+
+        dz = S (H f + H/2 B du),  S = (I - H/2 A)^-1
+        F(t + H) = F + D + Z du,  D = F_z S H f,  Z = F_u + H/2 F_z S B.
+
+    Z replaces the 8 entries of ``lin`` (dF/d(x, y) then dF/d(vx, vy)); D (N) goes to
+    ``drift``: the force change over the step that the bearing's own state motion brings at
+    fixed journal motion.  The ring-held ``lin`` is F_u; Z tends to it as H -> 0."""
+    na = active.shape[0]
+    nf = ci.shape[0]
+    jm = np.empty(5)
+    hm = np.empty(6)
+    boundary_motion(p, j0, j1, h0, h1, big_h, big_h, jm, hm)
+    work = np.empty((nf, 3))
+    res_i = np.empty(N_RES)
+    res_o = np.empty(N_RES)
+    f0 = np.empty(N_STATE)
+    f1 = np.empty(N_STATE)
+    yy = y.copy()
+    st = evaluate(p, gi, go, model, ci, dui, dai, emi, co, duo, dao, emo, yy, jm, hm, work,
+                  res_i, res_o, f0)
+    if st != ST_OK:
+        return st
+    fx0 = res_i[R_FX]
+    fy0 = res_i[R_FY]
+    A = np.empty((na, na))
+    Fz = np.empty((2, na))
+    for c in range(na):
+        k = active[c]
+        d = 1e-6 * scale[k]
+        for i in range(N_STATE):
+            yy[i] = y[i]
+        yy[k] += d
+        st = evaluate(p, gi, go, model, ci, dui, dai, emi, co, duo, dao, emo, yy, jm, hm, work,
+                      res_i, res_o, f1)
+        if st != ST_OK:
+            return st
+        for r_ in range(na):
+            A[r_, c] = (f1[active[r_]] - f0[active[r_]]) / d
+        Fz[0, c] = (res_i[R_FX] - fx0) / d
+        Fz[1, c] = (res_i[R_FY] - fy0) / d
+    rhs = np.empty((na, 5))
+    jp = np.empty(5)
+    c_i = gi[2]
+    wr = 0.0 if p[P_FIXED] != 0.0 else y[4]
+    for c in range(4):
+        for i in range(5):
+            jp[i] = jm[i]
+        d = 1e-6 * c_i * (1.0 if c < 2 else abs(jm[4]) + abs(wr) + 1e3)
+        jp[c] += d
+        for i in range(N_STATE):
+            yy[i] = y[i]
+        st = evaluate(p, gi, go, model, ci, dui, dai, emi, co, duo, dao, emo, yy, jp, hm, work,
+                      res_i, res_o, f1)
+        if st != ST_OK:
+            return st
+        for r_ in range(na):
+            rhs[r_, 1 + c] = 0.5 * big_h * (f1[active[r_]] - f0[active[r_]]) / d
+    for r_ in range(na):
+        rhs[r_, 0] = big_h * f0[active[r_]]
+    M = np.empty((na, na))
+    for r_ in range(na):
+        for c in range(na):
+            M[r_, c] = (1.0 if r_ == c else 0.0) - 0.5 * big_h * A[r_, c]
+    X = np.linalg.solve(M, rhs)
+    for i in range(2):
+        s = 0.0
+        for c in range(na):
+            s += Fz[i, c] * X[c, 0]
+        drift[i] = s
+        for q in range(4):
+            s = 0.0
+            for c in range(na):
+                s += Fz[i, c] * X[c, 1 + q]
+            # lin layout: dFx/dx, dFx/dy, dFy/dx, dFy/dy, dFx/dvx, dFx/dvy, dFy/dvx, dFy/dvy
+            idx = (2 * i + q) if q < 2 else (4 + 2 * i + (q - 2))
+            lin[idx] += s
+    return ST_OK
+
+
 # ---------------------------------------------------------------------- packed interface
 # params = [pv (N_PARAM) | inner geometry (N_GEOM) | outer geometry | state scale (N_STATE) |
 #           du_i, dalpha_i, eps_max_i, du_o, dalpha_o, eps_max_o]
@@ -526,7 +615,9 @@ N_OUT = 30
 OFF_LIN = 2 * N_RES
 OFF_EXTRA = OFF_LIN + 8
 OFF_DERIVED = OFF_EXTRA + 11
-N_RESULTS = OFF_DERIVED + 3
+#: ring speed, speed ratio, power loss, then the force drift (x, y) of the step linearization
+OFF_DRIFT = OFF_DERIVED + 3
+N_RESULTS = OFF_DERIVED + 5
 
 
 @nb.njit(cache=True)
@@ -562,6 +653,18 @@ def step_kernel(model, params, coef_i, coef_o, inputs, big_h, y, active, jac, ws
                  h1, big_h if do_advance else 0.0, y, out_i, out_o, lin, extra, scratch)
     if st != ST_OK:
         return st
+    results[OFF_DRIFT] = 0.0
+    results[OFF_DRIFT + 1] = 0.0
+    has_states = p[P_FIXED] == 0.0 or p[P_ELASTIC] != 0.0
+    # only with inputs at the step end (Gauss-Seidel): a Jacobi-type master steps the rotor
+    # from outputs evaluated at the bearing's extrapolated journal state, for which the
+    # ring-held linearization is the stable choice (docs/bearing_model.md)
+    if p[P_LIN] != 0.0 and p[P_INPUTS_AT] != 0.0 and do_advance and big_h > 0.0 and has_states:
+        st = step_linearization(p, gi, go, model, coef_i, dui, dai, emi, coef_o, duo, dao, emo,
+                                j0, j1, h0, h1, big_h, y, scale, active, lin,
+                                results[OFF_DRIFT:OFF_DRIFT + 2], scratch)
+        if st != ST_OK:
+            return st
     wr = 0.0 if p[P_FIXED] != 0.0 else y[4]
     wj = extra[10]
     results[OFF_DERIVED] = wr

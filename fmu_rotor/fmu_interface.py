@@ -28,7 +28,7 @@ DEFAULT_ROTOR_RESOURCE = "rotor.toml"
 SPEED_SOURCES = ("profile", "input")
 
 #: Per-station inputs in value-reference order: (suffix, unit, description). The slave relies on
-#: this order (Fx, Fy, then dF/dx row-major, then dF/dv row-major).
+#: this order (Fx, Fy, then dF/dx row-major, then dF/dv row-major, then the drift x, y).
 STATION_INPUTS = (
     ("Fx", "N", "bearing force on the journal, x, at the step start"),
     ("Fy", "N", "bearing force on the journal, y, at the step start"),
@@ -40,6 +40,8 @@ STATION_INPUTS = (
     ("dFx_dvy", "N.s/m", "linearization: d(journal Fx)/d(journal vy)"),
     ("dFy_dvx", "N.s/m", "linearization: d(journal Fy)/d(journal vx)"),
     ("dFy_dvy", "N.s/m", "linearization: d(journal Fy)/d(journal vy)"),
+    ("Fx_drift", "N", "change of the bearing force x over the step at fixed journal motion (the bearing's own dynamics)"),
+    ("Fy_drift", "N", "change of the bearing force y over the step at fixed journal motion"),
 )
 #: Per-station outputs in value-reference order.
 STATION_OUTPUTS = (
@@ -59,7 +61,7 @@ def variables(station_names, probe_names, speed) -> list:
     ``start_time`` (s), the start values of the profile parameters (the shipped file's [speed]).
 
     Order (the slave depends on it): parameters; inputs (``omega_in``, then per station the
-    10 of :data:`STATION_INPUTS`); outputs (per station the 4 of :data:`STATION_OUTPUTS`, then
+    12 of :data:`STATION_INPUTS`); outputs (per station the 4 of :data:`STATION_OUTPUTS`, then
     ``omega``, ``phi``, then ``<probe>.x``, ``<probe>.y`` per probe).
     """
     for n in list(station_names) + list(probe_names):

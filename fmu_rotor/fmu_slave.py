@@ -36,10 +36,11 @@ class FlexibleRotor(_Base):
         # contiguous blocks, guaranteed by the declaration order (checked here, not assumed)
         st0 = self._opts["station_names"][0]
         self._in0 = names.index(f"{st0}.Fx")
-        self._in1 = self._in0 + 10 * n_st
+        self._nin = len(self._iface.STATION_INPUTS)
+        self._in1 = self._in0 + self._nin * n_st
         self._out0 = names.index(f"{st0}.x")
         self._out1 = len(names)
-        assert names[self._in1 - 1] == f"{self._opts['station_names'][-1]}.dFy_dvy"
+        assert names[self._in1 - 1] == f"{self._opts['station_names'][-1]}.Fy_drift"
         assert names[self._out0 + 4 * n_st] == "omega" and names[self._out0 + 4 * n_st + 1] == "phi"
         self._n_st = n_st
         return decl
@@ -131,11 +132,11 @@ class FlexibleRotor(_Base):
             self._h_prev = step_size
         n = self._n_st
         vals = self.values
-        # one copy of the 10 inputs per station; F copied contiguous, the reshapes copy anyway
-        b = self._np.array(vals[self._in0:self._in1]).reshape(n, 10)
+        # one copy of the 12 inputs per station; F copied contiguous, the reshapes copy anyway
+        b = self._np.array(vals[self._in0:self._in1]).reshape(n, self._nin)
         omega_in = vals[self._vr_omega_in] if self._input_speed else None
         self.core.step(current_time, step_size, b[:, 0:2].copy(), b[:, 2:6].reshape(n, 2, 2),
-                       b[:, 6:10].reshape(n, 2, 2), omega_in)
+                       b[:, 6:10].reshape(n, 2, 2), omega_in, drift=b[:, 10:12].copy())
         self._write_outputs()
 
     # ------------------------------------------------------------------ FMU state

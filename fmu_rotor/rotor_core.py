@@ -261,7 +261,14 @@ class RotorCore:
         self._cache_key = (h, omega_next)
         return self._cache, omega_next
 
-    def step(self, t, h, F, dF_dx, dF_dv, omega_in=None):
+    def step(self, t, h, F, dF_dx, dF_dv, omega_in=None, drift=None):
+        """Advance by h (Newmark average acceleration, docs/rotor_model.md).
+
+        ``F`` (n_stations, 2): bearing forces on the journals at the step start [N];
+        ``dF_dx``, ``dF_dv`` (n_stations, 2, 2) [N/m, N s/m] and ``drift`` (n_stations, 2) [N,
+        None = 0]: the force at the step end is taken as F + drift + dF_dx dx + dF_dv dv, dx
+        and dv the station motion over the step (linear-implicit coupling; a floating ring
+        bearing's linearization and drift carry its ring's dynamics over the step)."""
         t = float(t)
         h = float(h)
         if not (h > 0.0 and math.isfinite(h)):
@@ -275,6 +282,12 @@ class RotorCore:
         if F.shape != (nst, 2) or dF_dx.shape != (nst, 2, 2) or dF_dv.shape != (nst, 2, 2):
             raise ValueError(f"expected F ({nst}, 2), dF_dx and dF_dv ({nst}, 2, 2); got "
                              f"{F.shape}, {dF_dx.shape}, {dF_dv.shape}")
+        if drift is not None:
+            drift = np.asarray(drift, dtype=np.float64)
+            if drift.shape != (nst, 2):
+                raise ValueError(f"expected drift ({nst}, 2), got {drift.shape}")
+            # the trapezoidal step uses F(t0) + F(t1) = 2 F + drift + ...: fold it into F
+            F = F + 0.5 * drift
         w0 = self.omega
         phi0 = self.phi
         if self.speed_source == "profile":

@@ -258,6 +258,20 @@ class _System:
                         f"[master] algorithm = {m.algorithm!r}: {why}, so it must be {want!r} "
                         f"(or leave it out and the master sets it)")
                 params["inputs_at"] = want
+            v = inst.variables.get("linearization")
+            if v is not None and v.causality == "parameter" and v.type == "String":
+                # the step linearization (ring dynamics condensed, drift) is what the rotor's
+                # linear-implicit step needs when the bearing steps after it on the actual journal
+                # path and its outputs reach the rotor as they are; otherwise the ring-held one
+                ok = params.get("inputs_at") == "step_end" and m.extrapolation == 0
+                want = "step" if ok else "ring_held"
+                given = params.get("linearization")
+                if given == "step" and not ok:
+                    raise ValueError(
+                        f"parameter linearization = 'step' of component {name!r} needs Gauss-Seidel with "
+                        f"the bearing stepped after the rotor (inputs_at = 'step_end') and [master] "
+                        f"extrapolation = 0; with this master it must be 'ring_held' (or leave it out)")
+                params.setdefault("linearization", want)
             self.params[name] = params
 
     def bind(self):
@@ -716,7 +730,7 @@ def _controlled(d, inst, macro_step, hist, record, scale, sigint, pbar, pc, Y, U
             raise ValueError(f"[master.step_control] needs fmi2GetFMUstate, which FMU {x.name!r} "
                              f"({x.loaded.model_identifier}) does not support")
     p = m.extrapolation
-    q = 1 if m.estimator == "doubling" else max(1, p + 1)  # order of the error estimate
+    q = 2 if m.estimator == "doubling" else max(1, p + 1)  # order of the error estimate
     expo = 1.0 / (q + 1)
     h = sim.macro_step
     t = t0

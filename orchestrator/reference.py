@@ -55,7 +55,7 @@ DEFAULT_ATOL = 1e-8
 _BEARING_UNITS = {s.name: s.unit or "" for s in _BEARING_OUTPUT_SPECS}
 _BEARING_TYPES = {s.name: s.type for s in _BEARING_OUTPUT_SPECS}
 _STATION_FORCE_INPUTS = ("Fx", "Fy", "dFx_dx", "dFx_dy", "dFy_dx", "dFy_dy",
-                         "dFx_dvx", "dFx_dvy", "dFy_dvx", "dFy_dvy")
+                         "dFx_dvx", "dFx_dvy", "dFy_dvx", "dFy_dvy", "Fx_drift", "Fy_drift")
 
 
 class ReferenceError(ValueError):
@@ -257,7 +257,8 @@ def _sample_kernel(t, z, row, n, st_all, b_station, Tprobe, pr, st, models, plis
         row[k] = acc
         k += 1
     k_in = k
-    k += 10 * nst
+    nin = fsel.shape[0]
+    k += nin * nst
     for i in range(k_in, k):
         row[i] = 0.0
     inputs = np.zeros(rd.N_INPUTS)
@@ -291,8 +292,8 @@ def _sample_kernel(t, z, row, n, st_all, b_station, Tprobe, pr, st, models, plis
             return status * 100 + b + 1
         for m in range(out.shape[0]):
             row[k + m] = out[m]
-        for m in range(10):
-            row[k_in + 10 * b_station[b] + m] = out[fsel[m]]
+        for m in range(nin):
+            row[k_in + nin * b_station[b] + m] = out[fsel[m]]
         k += out.shape[0]
         for m in range(5):
             row[k + m] = jm[m]
@@ -618,7 +619,7 @@ class MonolithicModel:
 
     @property
     def n_variables(self) -> int:
-        return (4 + 10) * len(self.rotor.station_names) + 2 + 2 * len(self.rotor.probe_names) \
+        return (4 + len(_STATION_FORCE_INPUTS)) * len(self.rotor.station_names) + 2 + 2 * len(self.rotor.probe_names) \
             + (len(BEARING_OUTPUTS) + 9) * len(self.bearing_specs)
 
     def sample(self, t, z):

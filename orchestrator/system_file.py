@@ -42,7 +42,8 @@ STATION_TO_BEARING = (("x", "journal.x"), ("y", "journal.y"), ("vx", "journal.vx
 ROTOR_SPEED = ("omega", "journal.omega")
 BEARING_TO_STATION = (("journal.Fx", "Fx"), ("journal.Fy", "Fy"))
 LINEARIZATION = tuple((f"journal.{d}", d) for d in (
-    "dFx_dx", "dFx_dy", "dFy_dx", "dFy_dy", "dFx_dvx", "dFx_dvy", "dFy_dvx", "dFy_dvy"))
+    "dFx_dx", "dFx_dy", "dFy_dx", "dFy_dy", "dFx_dvx", "dFx_dvy", "dFy_dvx", "dFy_dvy",
+    "Fx_drift", "Fy_drift"))
 HOUSING_FROM_STRUCTURE = (("x", "housing.x"), ("y", "housing.y"), ("vx", "housing.vx"), ("vy", "housing.vy"))
 HOUSING_TO_STRUCTURE = (("housing.Fx", "Fx"), ("housing.Fy", "Fy"))
 

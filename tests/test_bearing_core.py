@@ -163,6 +163,92 @@ def test_linearization_predicts_the_force_change():
     assert c[0, 0] < 0 and c[1, 1] < 0 and k[0, 1] * k[1, 0] < 0
 
 
+def _whirl_state(linearization, mount=None, H=1e-5):
+    """A bearing on a forward-whirl orbit at W (inputs at the step end), after 3 ms."""
+    params = {"linearization": linearization, "inputs_at": "step_end"}
+    params.update(mount or {})
+    core = FloatingRingBearingCore(params)
+    r, wo = 2.5e-6, 0.45 * W
+
+    def journal(t):
+        a = wo * t
+        return np.array([r * math.cos(a), r * math.sin(a), -wo * r * math.sin(a), wo * r * math.cos(a), W])
+
+    core.reset(0.0, journal(0.0))
+    t = run(core, lambda t: journal(t + H), 3e-3, H)
+    return core, journal, t
+
+
+def _step_force(core, state, t, H, j_end):
+    core.set_state(state)
+    core.step(t, H, j_end)
+    return np.array([core.output("journal.Fx"), core.output("journal.Fy")])
+
+
+@pytest.mark.parametrize("mount", [None, {"mount.elastic": True, "mount.m": 0.0, "mount.dx": 200.0,
+                                          "mount.dy": 200.0, "mount.kx": 5e6, "mount.ky": 5e6}],
+                         ids=["rigid", "massless_mount"])
+def test_step_linearization_predicts_the_next_step(mount):
+    """linearization = "step": F(t + H) ~ F + drift + Z du against the bearing's own nonlinear,
+    sub-stepped (SDIRK) step, du the journal's change over the step.  The trapezoidal
+    condensation is a one-step approximation of a ring whose time constants are ~0.3 us, so it
+    is off by 15-30 % of the change; the ring-held derivatives are off by 5-10 times the change
+    (they see the film's squeeze damping, the ring gives way through the softer outer film).
+    (A backward-Euler condensation fits single steps within 5 %, but made the co-simulation
+    less accurate, 0.66 % against 0.43 % at 10 us, as it is not the rotor's trapezoidal rule.)"""
+    H = 1e-5
+    core, journal, t = _whirl_state("step", mount, H)
+    state = core.get_state()
+    F0 = np.array([core.output("journal.Fx"), core.output("journal.Fy")])
+    D = np.array([core.output("journal.Fx_drift"), core.output("journal.Fy_drift")])
+    lin = [core.output(f"journal.{n}") for n in ("dFx_dx", "dFx_dy", "dFy_dx", "dFy_dy",
+                                                  "dFx_dvx", "dFx_dvy", "dFy_dvx", "dFy_dvy")]
+    Z = np.array([[lin[0], lin[1], lin[4], lin[5]], [lin[2], lin[3], lin[6], lin[7]]])
+    held, _, _ = _whirl_state("ring_held", mount, H)
+    lh = [held.output(f"journal.{n}") for n in ("dFx_dx", "dFx_dy", "dFy_dx", "dFy_dy",
+                                                 "dFx_dvx", "dFx_dvy", "dFy_dvx", "dFy_dvy")]
+    Zh = np.array([[lh[0], lh[1], lh[4], lh[5]], [lh[2], lh[3], lh[6], lh[7]]])
+    assert held.output("journal.Fx_drift") == 0.0 and held.output("journal.Fy_drift") == 0.0
+    # the journal going on at its current velocity (x1 = x0 + H v0, the path the rotor's
+    # trapezoidal step takes for constant velocity): F0 + drift + Z du0
+    j_now = core.inputs[5:10].copy()
+    du0 = np.array([H * j_now[2], H * j_now[3], 0.0, 0.0])
+    j_lin = j_now.copy()
+    j_lin[:4] += du0
+    F_lin = _step_force(core, state, t, H, j_lin)
+    e_step = np.linalg.norm(F_lin - (F0 + D + Z @ du0))
+    e_held = np.linalg.norm(F_lin - (F0 + Zh @ du0))
+    # measured: change 1.17 N, step linearization off by 0.18 N, ring-held by 7.6 N (rigid)
+    assert e_step < 0.35 * np.linalg.norm(F_lin - F0)
+    assert e_held > 10 * e_step
+    # velocity changes dv over the step (position H/2 dv, trapezoidal): the change is Z du
+    for dv in (np.array([1e-3, 0.0]), np.array([0.0, -1e-3]), np.array([6e-4, 6e-4])):
+        du = np.array([0.5 * H * dv[0], 0.5 * H * dv[1], dv[0], dv[1]])
+        j_end = j_lin.copy()
+        j_end[:4] += du
+        change = _step_force(core, state, t, H, j_end) - F_lin
+        err_step = np.linalg.norm(change - Z @ du)
+        err_held = np.linalg.norm(change - Zh @ du)
+        # (massless mount: measured up to 52 %, its algebraic rate is condensed in as well)
+        assert err_step < (0.35 if mount is None else 0.6) * np.linalg.norm(change), (change, Z @ du)
+        assert err_held > 10 * err_step, (err_step, err_held)
+
+
+def test_step_linearization_tends_to_the_ring_held_one_as_H_vanishes():
+    """Z(H) -> F_u and drift -> 0 as H -> 0 (the trapezoidal condensation at s = 2/H).  The ring
+    answers the journal velocity within m_R / C_i ~ 0.3 us, so "small" means ~1 ns here."""
+    out = {}
+    for lin in ("step", "ring_held"):
+        core, _j, _t = _whirl_state(lin)
+        out[(lin, 1e-5)] = (core.output("journal.dFx_dvx"), core.output("journal.Fx_drift"))
+        core.step(core.time, 1e-9, core.inputs[5:10].copy())
+        out[(lin, 1e-9)] = (core.output("journal.dFx_dvx"), core.output("journal.Fx_drift"))
+    c_held = out[("ring_held", 1e-9)][0]
+    assert abs(out[("step", 1e-9)][0] - c_held) < 0.02 * abs(c_held)
+    assert abs(out[("step", 1e-5)][0] - c_held) > 0.2 * abs(c_held)  # at 10 us the ring's motion matters
+    assert abs(out[("step", 1e-9)][1]) < 0.05 * abs(out[("step", 1e-5)][1])
+
+
 def test_elastic_mount_and_gravity_equilibrium():
     p = {"mount.elastic": True, "mount.kx": 2e7, "mount.ky": 2e7, "mount.m": 0.01,
          "gravity": 9.81}

@@ -69,7 +69,7 @@ def test_auto_wiring_of_bearing_stations():
         assert (f"{b}.journal.Fy", f"rotor.{st}.Fy", "station_force") in got
         for bv, rv in LINEARIZATION:
             assert (f"{b}.{bv}", f"rotor.{st}.{rv}", "linearization") in got
-    assert len(d.connections) == 2 * (5 + 2 + 8)
+    assert len(d.connections) == 2 * (5 + 2 + len(LINEARIZATION))
     assert d.bearings == {"left": ("rotor", "left_bearing"), "right": ("rotor", "right_bearing")}
     # default channels: rotor speed + displacements, bearing films and rings
     assert "rotor.omega" in d.channels and "rotor.*.x" in d.channels

@@ -1,10 +1,12 @@
 """Issue 5's key check: the co-simulation against the monolithic reference.
 
-System: seed 002 App. C.2.1 Laval rotor (m = 0.1 kg, c_shaft = 3000 N/mm, U = 0.2 g mm, 5 g
-journals) in two full-floating ring bearings with finite-length films (the product default),
-at a fixed 500 Hz for 20 ms from rest (journal centred, ring at rest): the transient drop into
-the films, the ring spin-up and the synchronous unbalance orbit.  Master: the system file's
-defaults (Gauss-Seidel, rotor first, linear-implicit bearing linearization, no extrapolation).
+Systems: seed 002 App. C.2.1 Laval rotor (examples/laval_rotor.toml: m = 0.1 kg, c_shaft =
+3000 N/mm, 0.8 g journals, gravity) in two full-floating ring bearings with finite-length films
+(the product default), at a fixed 1500 Hz for 20 ms from rest (journal centred, ring at rest):
+the drop into the films, the ring spin-up and the synchronous unbalance orbit; and the default
+turbocharger (seed 003 bearings, Craig-Bampton rotor) at 20 000 rad/s for 10 ms.  Master: the
+system file defaults (Gauss-Seidel, rotor first, linear-implicit, no extrapolation), which give
+the bearings ``linearization = "step"``.
 
 Error measure (``orchestrator.reference.orbit_rms_error``): over all output times (every 40 us)
 
@@ -13,14 +15,13 @@ Error measure (``orchestrator.reference.orbit_rms_error``): over all output time
 with ``r_s = (x, y)`` of the journal centre at both bearing stations, the reference integrated
 with Radau at rtol = atol = 1e-8 (its own error is ~1e-6, see test_reference_core).
 
-Expected order: 1.  Within a macro step the rotor sees the film force linearized in the journal
-motion with the ring held at its step-start state (and the bearing sees the journal's cubic
-Hermite path); the neglected ring motion over the step is O(H) in the force, so the global error
-is O(H).  Measured (20 ms, 500 Hz): e = 2.20 %, 1.09 %, 0.54 %, 0.27 % at H = 20, 10, 5, 2.5 us,
-order 1.00 +- 0.02.  The same system with the rings fixed (plain journal bearings, seed 002
-App. C.1 type; nothing is frozen inside the step) converges at second order instead: e = 0.078 %,
-0.019 %, 0.0048 % at 20, 10, 5 us, which pins the first order on the ring.  The 2 % bound is speed dependent: at 1000 Hz the same measure gives 4.2 %
-at 10 us and at 1500 Hz 10.7 %, still first order (docs/reference.md has the table).
+Expected order: 2.  Within a macro step the rotor (trapezoidal) sees the bearing force as
+F + drift + Z du, where the bearing's step linearization Z and drift carry the ring's
+linearized dynamics over the step (docs/bearing_model.md), so the coupling is a linearly
+implicit trapezoidal step of the whole system.  Measured (20 ms, 1500 Hz): e = 1.68 %, 0.43 %,
+0.12 %, 0.029 % at H = 20, 10, 5, 2.5 us (orders 1.97, 1.89, 2.03).  With the ring held inside
+the step (``linearization = "ring_held"``, the previous coupling) the error is first order and
+25 times larger at 10 us (10.7 %).
 """
 from __future__ import annotations
 
@@ -30,19 +31,20 @@ import pytest
 
 from orchestrator.master import run_system
 from orchestrator.reference import orbit_rms_error, run_reference
-from orchestrator.results import load_results
+from orchestrator.results import load_results, read_info
 from orchestrator.system_file import load_system_file, load_system_text
 
 from test_reference_systems import ROOT, laval_frb_text
 
 STATIONS = ("left_bearing", "right_bearing")
 H_DEFAULT = 1e-5
+SPEED_HZ = 1500.0
 
 
 @pytest.fixture(scope="module")
 def laval_runs(tmp_path_factory):
     base = tmp_path_factory.mktemp("cosim_vs_ref")
-    text = laval_frb_text(stop_time=0.02, macro_step=H_DEFAULT, output_interval=4e-5, speed_hz=500.0,
+    text = laval_frb_text(stop_time=0.02, macro_step=H_DEFAULT, output_interval=4e-5, speed_hz=SPEED_HZ,
                           channels=("rotor.*.x", "rotor.*.y", "lb.ring.omega", "rb.inner.eps"))
     d = load_system_text(text)
     assert d.simulation.macro_step == H_DEFAULT and d.master.algorithm == "gauss-seidel"
@@ -56,25 +58,64 @@ def laval_runs(tmp_path_factory):
         co = load_results(base / f"cosim{k}")
         assert co.shape == ref.shape
         errors[h] = orbit_rms_error(ref, co, STATIONS)
-    return ref, errors
+    assert read_info(base / "cosim0")["metadata"]["components"]["lb"]["parameters"]["linearization"] == "step"
+    return ref, errors, text, base
 
 
 def test_cosimulation_within_2_percent_of_reference_at_default_macro_step(laval_runs):
-    ref, errors = laval_runs
+    ref, errors, _text, _base = laval_runs
     # a real orbit: the journals leave the centre by several um
     r = math.sqrt(sum(float((ref[f"rotor.{s}.{c}"] ** 2).mean()) for s in STATIONS for c in "xy"))
     assert r > 1e-6
-    assert errors[H_DEFAULT] < 0.02, errors  # measured 1.09 %
+    assert errors[H_DEFAULT] < 0.02, errors  # measured 0.43 %
 
 
-def test_cosimulation_error_falls_at_first_order(laval_runs):
-    _ref, errors = laval_runs
+def test_cosimulation_error_falls_at_second_order(laval_runs):
+    _ref, errors, _text, _base = laval_runs
     h = sorted(errors, reverse=True)
     orders = [math.log2(errors[a] / errors[b]) for a, b in zip(h, h[1:])]
-    # measured 1.00 and 1.00; first order is what the ring-frozen linearization allows (a
-    # second-order coupling would give ~2, which is why the upper bound is not 1)
+    # measured 1.89 and 2.03
     assert errors[H_DEFAULT / 4] < errors[H_DEFAULT / 2] < errors[H_DEFAULT]
-    assert all(0.8 < p < 2.5 for p in orders), (errors, orders)
+    assert all(1.6 < p < 2.6 for p in orders), (errors, orders)
+
+
+def test_ring_held_linearization_is_the_first_order_coupling(laval_runs):
+    """The contrast: the same system with the ring frozen inside the rotor's step (the bearing's
+    ``linearization = "ring_held"``) is far less accurate, and halving H only halves its error."""
+    ref, errors, text, base = laval_runs
+    e = []
+    for k, h in enumerate((H_DEFAULT, H_DEFAULT / 2)):
+        d = load_system_text(text.replace('[components.rb.parameters]',
+                                          '[components.rb.parameters]\nlinearization = "ring_held"')
+                             .replace('[components.lb.parameters]',
+                                      '[components.lb.parameters]\nlinearization = "ring_held"'))
+        s = run_system(d, base / f"held{k}", macro_step=h, progress=False)
+        assert s.status == "completed", s.message
+        e.append(orbit_rms_error(ref, load_results(base / f"held{k}"), STATIONS))
+    assert e[0] > 5 * errors[H_DEFAULT], (e, errors)  # measured 10.7 % against 0.43 %
+    assert 0.7 < math.log2(e[0] / e[1]) < 1.4, e
+
+
+def test_default_turbocharger_within_2_percent_at_top_speed(tmp_path):
+    """The product's main case at its top speed, 20 000 rad/s (191 000 rpm), 10 ms from rest
+    at the default 10 us step: measured 0.85 % (the ring-held coupling gave 16.6 %)."""
+    path = ROOT / "examples" / "default_turbocharger.toml"
+    text = path.read_text()
+    w = 20000.0
+    for old, new in (("speed.start_speed = 0.0 ", f"speed.start_speed = {w!r} "),
+                     ("speed.end_speed = 20943.951", f"speed.end_speed = {w!r}"),
+                     ("speed.ramp_time = 2.0", "speed.ramp_time = 0.0"),
+                     ("stop_time = 2.0", "stop_time = 0.01"),
+                     ("output_interval = 5.0e-5", "output_interval = 4.0e-5")):
+        assert old in text, old
+        text = text.replace(old, new)
+    d = load_system_text(text, name=str(path), base_dir=path.parent)
+    assert run_reference(d, tmp_path / "ref").status == "completed"
+    s = run_system(d, tmp_path / "co", progress=False)
+    assert s.status == "completed", s.message
+    e = orbit_rms_error(load_results(tmp_path / "ref"), load_results(tmp_path / "co"),
+                        ("compressor_bearing", "turbine_bearing"))
+    assert e < 0.02, e
 
 
 def test_reference_runs_the_shipped_laval_frb_example(tmp_path):
@@ -92,8 +133,7 @@ def test_reference_runs_the_shipped_laval_frb_example(tmp_path):
 
 def test_plain_bearings_converge_at_second_order(tmp_path):
     """With ``ring.fixed`` the bearing is a plain film whose force depends only on the journal
-    state: the linear-implicit Gauss-Seidel step is then second order (measured 3.99, 4.03 as
-    error ratios), so the first order of the floating ring case comes from the ring."""
+    state (no drift, the step linearization is the film's own): second order as well."""
     text = laval_frb_text(stop_time=0.02, output_interval=4e-5, speed_hz=500.0,
                           bearing={"ring.fixed": True}, channels=("rotor.*.x", "rotor.*.y"))
     d = load_system_text(text)
