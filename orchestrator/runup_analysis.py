@@ -583,20 +583,33 @@ def _edge(cl: Classified, members, amp, best, n0, side, max_steps=8) -> float:
     dd = best[edge]
     cache = {}
 
+    group = _group_of(dd.kind)
+    member_set = set(members)
+
+    def taken(k):
+        """Window k holds another group's component near this frequency (e.g. the outer whirl
+        that turns into Total Instability at almost the same frequency): not this one's."""
+        return k not in member_set and any(
+            _group_of(o.kind) != group and abs(o.f - dd.f) < 2.0 * _PEAK_HALF_BINS * w.df
+            for o in cl.detections[k])
+
     def a(k):
         if k not in cache:
-            cache[k] = amp[k] if (k in members and best[k] is not None) else cl.amp_at(dd.bearing, k, dd.f)
+            cache[k] = amp[k] if (k in member_set and best[k] is not None) else cl.amp_at(dd.bearing, k, dd.f)
         return cache[k]
 
     k = edge
     if a(k) >= level:                  # walk outward while still above the level
         steps = 0
-        while 0 <= k + side < len(t_c) and a(k + side) >= level and steps < max_steps:
+        while 0 <= k + side < len(t_c) and not taken(k + side) and a(k + side) >= level \
+                and steps < max_steps:
             k += side
             steps += 1
         out_k = k + side
         if not 0 <= out_k < len(t_c) or steps >= max_steps:
             return float(t_c[k])
+        if taken(out_k):               # handed over to the other component: halfway between
+            return float(0.5 * (t_c[k] + t_c[out_k]))
         hi, lo = k, out_k
     else:                              # first (last) window weak: walk inward to the level
         steps = 0
