@@ -386,3 +386,29 @@ def test_sub1_to_sub2_bifurcation_is_a_frequency_jump(tmp_path):
     res = ra.analyze(write_synthetic(tmp_path / "drift", t, ch))
     subs = [r["kind"] for r in res["ranges"] if r["kind"] != "synchronous"]
     assert subs == ["Sub2"], ra.format_table(res)
+
+
+def test_outer_whirl_handing_over_to_total_instability_at_a_close_frequency(tmp_path):
+    """At constant speed an outer whirl at 300 Hz turns into Total Instability at 320 Hz (within
+    the 6-bin energy window of each other): the Sub3 range ends and the TI range starts at the
+    hand-over, instead of the Sub3 range running on through the TI component."""
+    t = np.arange(0.0, 1.0 + 0.5 / FS, 1.0 / FS)
+    f_j = np.full_like(t, 2000.0)
+    phi = 2 * np.pi * 2000.0 * t
+    ch = base_channels(t, f_j, phi, ring_ratio=0.25)
+    g3, gt = _gate(t, 0.2, 0.5), _gate(t, 0.5, 10.0)
+    for b in ("left", "right"):
+        ring = 15e-6 * g3 * np.exp(2j * np.pi * 300.0 * t) + 0.95 * C_O * gt * np.exp(2j * np.pi * 320.0 * t)
+        journal = ring + 0.93 * C_I * gt * np.exp(2j * np.pi * 320.0 * t) + 3e-6 * g3 * np.exp(2j * np.pi * 300.0 * t)
+        ch[f"rotor.{b}_bearing.x"] += journal.real
+        ch[f"rotor.{b}_bearing.y"] += journal.imag
+        ch[f"{b}.ring.x"], ch[f"{b}.ring.y"] = ring.real, ring.imag
+        ch[f"{b}.inner.eps"] = np.where(gt > 0, 0.93, 0.3)
+        ch[f"{b}.outer.eps"] = np.where(gt > 0, 0.95, np.where(g3 > 0, 0.6, 0.2))
+    res = ra.analyze(write_synthetic(tmp_path, t, ch))
+    T = ra.auto_window(t, f_j)
+    s3, ti = _only(res, "Sub3"), _only(res, "TotalInstability")
+    assert abs(s3["onset_time_s"] - 0.2) <= 0.25 * T, ra.format_table(res)
+    assert abs(s3["end_time_s"] - 0.5) <= 0.5 * T and abs(ti["onset_time_s"] - 0.5) <= 0.5 * T, ra.format_table(res)
+    assert s3["frequency_hz"] == pytest.approx(300.0, rel=0.01) and ti["frequency_hz"] == pytest.approx(320.0, rel=0.01)
+    assert res["responses"]["TotalInstability.onset_speed_hz"] == pytest.approx(2000.0)
