@@ -433,7 +433,7 @@ def advance(p, gi, go, model, ci, dui, dai, emi, co, duo, dao, emo, j0, j1, h0, 
 
 @nb.njit(cache=True)
 def outputs(p, gi, go, model, ci, dui, dai, emi, co, duo, dao, emo, j0, j1, h0, h1, big_h,
-            y, out_i, out_o, lin, extra, scratch):
+            y, out_i, out_o, lin, extra, scratch, ring_held=True):
     """Film results at the step end into out_i / out_o, the journal-force linearization
     (dFx/dx, dFx/dy, dFy/dx, dFy/dy, dFx/dvx, dFx/dvy, dFy/dvx, dFy/dvy) into ``lin``, and
     [housing Fx, Fy, bore x, y rel. housing, ring x, y, journal x, y, vx, vy, omega] into
@@ -476,6 +476,8 @@ def outputs(p, gi, go, model, ci, dui, dai, emi, co, duo, dao, emo, j0, j1, h0, 
     extra[5] = ry
     for k in range(5):
         extra[6 + k] = jm[k]
+    if not ring_held:  # step_linearization fills lin
+        return ST_OK
     # linearization of the inner film force on the journal, ring frozen (central differences)
     c = gi[2]
     dxs = 1e-6 * c
@@ -523,9 +525,10 @@ def step_linearization(p, gi, go, model, ci, dui, dai, emi, co, duo, dao, emo, j
         dz = S (H f + H/2 B du),  S = (I - H/2 A)^-1
         F(t + H) = F + D + Z du,  D = F_z S H f,  Z = F_u + H/2 F_z S B.
 
-    Z replaces the 8 entries of ``lin`` (dF/d(x, y) then dF/d(vx, vy)); D (N) goes to
+    Z goes to the 8 entries of ``lin`` (dF/d(x, y) then dF/d(vx, vy)); D (N) goes to
     ``drift``: the force change over the step that the bearing's own state motion brings at
-    fixed journal motion.  The ring-held ``lin`` is F_u; Z tends to it as H -> 0."""
+    fixed journal motion.  F_u is the ring-held linearization (here by forward differences);
+    Z tends to it as H -> 0."""
     na = active.shape[0]
     nf = ci.shape[0]
     jm = np.empty(5)
@@ -560,6 +563,7 @@ def step_linearization(p, gi, go, model, ci, dui, dai, emi, co, duo, dao, emo, j
         Fz[0, c] = (res_i[R_FX] - fx0) / d
         Fz[1, c] = (res_i[R_FY] - fy0) / d
     rhs = np.empty((na, 5))
+    Fu = np.empty((2, 4))
     jp = np.empty(5)
     c_i = gi[2]
     wr = 0.0 if p[P_FIXED] != 0.0 else y[4]
@@ -576,13 +580,29 @@ def step_linearization(p, gi, go, model, ci, dui, dai, emi, co, duo, dao, emo, j
             return st
         for r_ in range(na):
             rhs[r_, 1 + c] = 0.5 * big_h * (f1[active[r_]] - f0[active[r_]]) / d
+        Fu[0, c] = (res_i[R_FX] - fx0) / d
+        Fu[1, c] = (res_i[R_FY] - fy0) / d
     for r_ in range(na):
         rhs[r_, 0] = big_h * f0[active[r_]]
     M = np.empty((na, na))
     for r_ in range(na):
         for c in range(na):
             M[r_, c] = (1.0 if r_ == c else 0.0) - 0.5 * big_h * A[r_, c]
-    X = np.linalg.solve(M, rhs)
+    piv = np.empty(na, dtype=np.int64)
+    if not _lu_factor(M, piv, na):  # (I - H/2 A) singular: keep the ring-held linearization
+        for i in range(2):
+            drift[i] = 0.0
+            for q in range(4):
+                lin[(2 * i + q) if q < 2 else (4 + 2 * i + (q - 2))] = Fu[i, q]
+        return ST_OK
+    col = np.empty(na)
+    X = rhs
+    for q in range(5):
+        for r_ in range(na):
+            col[r_] = rhs[r_, q]
+        _lu_solve(M, piv, col, na)
+        for r_ in range(na):
+            X[r_, q] = col[r_]
     for i in range(2):
         s = 0.0
         for c in range(na):
@@ -594,7 +614,7 @@ def step_linearization(p, gi, go, model, ci, dui, dai, emi, co, duo, dao, emo, j
                 s += Fz[i, c] * X[c, 1 + q]
             # lin layout: dFx/dx, dFx/dy, dFy/dx, dFy/dy, dFx/dvx, dFx/dvy, dFy/dvx, dFy/dvy
             idx = (2 * i + q) if q < 2 else (4 + 2 * i + (q - 2))
-            lin[idx] += s
+            lin[idx] = Fu[i, q] + s
     return ST_OK
 
 
@@ -649,17 +669,19 @@ def step_kernel(model, params, coef_i, coef_o, inputs, big_h, y, active, jac, ws
     out_o = results[N_RES:2 * N_RES]
     lin = results[OFF_LIN:OFF_EXTRA]
     extra = results[OFF_EXTRA:OFF_DERIVED]
-    st = outputs(p, gi, go, model, coef_i, dui, dai, emi, coef_o, duo, dao, emo, j0, j1, h0,
-                 h1, big_h if do_advance else 0.0, y, out_i, out_o, lin, extra, scratch)
-    if st != ST_OK:
-        return st
-    results[OFF_DRIFT] = 0.0
-    results[OFF_DRIFT + 1] = 0.0
     has_states = p[P_FIXED] == 0.0 or p[P_ELASTIC] != 0.0
     # only with inputs at the step end (Gauss-Seidel): a Jacobi-type master steps the rotor
     # from outputs evaluated at the bearing's extrapolated journal state, for which the
     # ring-held linearization is the stable choice (docs/bearing_model.md)
-    if p[P_LIN] != 0.0 and p[P_INPUTS_AT] != 0.0 and do_advance and big_h > 0.0 and has_states:
+    step_lin = p[P_LIN] != 0.0 and p[P_INPUTS_AT] != 0.0 and do_advance and big_h > 0.0 and has_states
+    st = outputs(p, gi, go, model, coef_i, dui, dai, emi, coef_o, duo, dao, emo, j0, j1, h0,
+                 h1, big_h if do_advance else 0.0, y, out_i, out_o, lin, extra, scratch,
+                 not step_lin)
+    if st != ST_OK:
+        return st
+    results[OFF_DRIFT] = 0.0
+    results[OFF_DRIFT + 1] = 0.0
+    if step_lin:
         st = step_linearization(p, gi, go, model, coef_i, dui, dai, emi, coef_o, duo, dao, emo,
                                 j0, j1, h0, h1, big_h, y, scale, active, lin,
                                 results[OFF_DRIFT:OFF_DRIFT + 2], scratch)
