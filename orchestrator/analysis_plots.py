@@ -359,16 +359,23 @@ def rotor_definition(run):
     return load_rotor_file(path), path
 
 
-def measured_tracks(classified):
-    """(kind, shaft speed [Hz], frequency [Hz]) of every sub-synchronous detection above threshold."""
+def measured_tracks(classified, result=None):
+    """(kind, shaft speed [Hz], frequency [Hz]) of every sub-synchronous detection above threshold;
+    with ``result``, only those inside a classified range of their kind."""
     if classified is None:
         return []
     w = classified.windows
+    spans = None
+    if result is not None:
+        spans = [(r["kind"], r["onset_time_s"], r["end_time_s"]) for r in result.get("ranges", [])]
     out = []
     for k, dets in enumerate(classified.detections):
         for d in dets:
-            if d.strong:
-                out.append((d.kind, float(w.f_shaft[k]), d.f))
+            if not d.strong:
+                continue
+            if spans is not None and not any(kd == d.kind and a <= w.t_c[k] <= b for kd, a, b in spans):
+                continue
+            out.append((d.kind, float(w.f_shaft[k]), d.f))
     return out
 
 
@@ -407,7 +414,7 @@ def plot_campbell_tracks(run, stem, *, classified=None, result=None, n_modes=8, 
     sp = np.linspace(0, top, 50)
     ax.plot(sp, sp, "k:", lw=1.0, label="1x")
     ax.plot(sp, 0.5 * sp, "k-.", lw=0.7, label="0.5x")
-    tracks = measured_tracks(classified)
+    tracks = measured_tracks(classified, result)
     for kind in ("Sub1", "Sub2", "Sub3", "TotalInstability"):
         pts = np.array([(w, fr) for k, w, fr in tracks if k == kind])
         if pts.size:
@@ -461,7 +468,7 @@ def analysis_plots(results_dir, out_dir=None, *, result=None, run=None, classifi
     files = []
     if len(run.t) < 2:
         return files
-    tracks = measured_tracks(classified)
+    tracks = measured_tracks(classified, result)
     main = waterfall_channel(run)
     wins = classified.windows.T if classified is not None else None
     if main:

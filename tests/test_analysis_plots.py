@@ -87,8 +87,11 @@ def test_campbell_of_the_default_rotor_with_tracks(synthetic, tmp_path):
     assert path == DEFAULT_ROTOR_FILE and definition.station_names
     tracks = ap.measured_tracks(cl)
     assert tracks and {k for k, _, _ in tracks} == {"Sub1"}
-    # the tracks are the classified detections: 0.6 x shaft speed
+    # the tracks are the classified detections: 0.6 x shaft speed, inside the Sub1 range
     assert all(abs(f / w - 0.6) < 0.01 for _, w, f in tracks)
+    in_range = ap.measured_tracks(cl, res)
+    s1 = [r for r in res["ranges"] if r["kind"] == "Sub1"][0]
+    assert in_range and all(s1["onset_speed_hz"] - 1 <= w <= s1["end_speed_hz"] + 1 for _, w, _ in in_range)
     files = ap.plot_campbell_tracks(run, tmp_path / "c", classified=cl, n_speeds=3, formats=("pdf",))
     assert files[0].read_bytes()[:4] == b"%PDF"
 
