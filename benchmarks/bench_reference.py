@@ -12,7 +12,8 @@ from rest, output every 50 us (the example's default channels).
 
 Prints: (1) the baseline benchmarks/monolithic_jeffcott_frb.py (numba + LSODA, rtol 1e-6);
 (2) ``run_reference`` (Radau, rtol = atol = 1e-8, its default, and LSODA at 1e-8); (3)
-``run_system`` at the 10 us macro step; the ratio co-simulation / reference; and the
+``run_system`` at the macro steps of ``--cosim-steps`` (10 and 20 us); the ratios co-simulation /
+reference and co-simulation / baseline; and the
 journal-orbit differences (pointwise RMS and windowed envelope) of the co-simulation, the
 LSODA reference and the baseline from the Radau reference.
 
@@ -82,7 +83,7 @@ def _rss_mb():
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
-def comparison(stop_time, skip_cosim=False, skip_baseline=False, skip_lsoda=False):
+def comparison(stop_time, skip_cosim=False, skip_baseline=False, skip_lsoda=False, cosim_steps=(1e-5,)):
     from orchestrator.reference import orbit_envelope_error, orbit_rms_error, run_reference
     from orchestrator.results import load_results
 
@@ -92,6 +93,7 @@ def comparison(stop_time, skip_cosim=False, skip_baseline=False, skip_lsoda=Fals
         import monolithic_jeffcott_frb as mj
 
         t_b, z_b, wall, n = mj.run(stop_time=stop_time, end_hz=2000.0)
+        base_wall = wall
         print(f"  baseline  monolithic_jeffcott_frb.py (numba RHS, LSODA rtol 1e-6): {wall:8.1f} s wall "
               f"({n} f-evaluations)", flush=True)
     d = _load(_system_text(stop_time=stop_time))
@@ -109,21 +111,24 @@ def comparison(stop_time, skip_cosim=False, skip_baseline=False, skip_lsoda=Fals
         from orchestrator.master import run_system
 
         run_system(d, tmp / "warm_cosim", stop_time=1e-4, progress=False)
-        w0 = time.perf_counter()
-        s = run_system(d, tmp / "cosim", progress=False)
-        wall = time.perf_counter() - w0
-        print(f"  co-simulation run_system (GS, linear-implicit, H = 10 us): {wall:8.1f} s wall "
-              f"({s.status}; {s.steps} steps, {wall / max(1, s.steps) * 1e6:.1f} us/step)", flush=True)
-        r = refs["Radau"]
-        print(f"  ratio co-simulation / reference (Radau 1e-8): {wall / r.wall_time:.2f}")
-        if "LSODA" in refs:
-            print(f"  ratio co-simulation / reference (LSODA 1e-8): {wall / refs['LSODA'].wall_time:.2f}")
         ref = load_results(tmp / "ref_Radau")
-        co = load_results(tmp / "cosim")
         win = min(0.25, stop_time / 20)
-        print(f"  journal orbit, co-simulation vs reference: RMS difference "
-              f"{100 * orbit_rms_error(ref, co, STATIONS):.2f} %, envelope ({win:g} s windows) "
-              f"{100 * orbit_envelope_error(ref, co, STATIONS, window=win):.2f} %")
+        for h in cosim_steps:
+            w0 = time.perf_counter()
+            s = run_system(d, tmp / f"cosim_{h:g}", macro_step=h, progress=False)
+            wall = time.perf_counter() - w0
+            print(f"  co-simulation run_system (GS, linear-implicit, H = {h * 1e6:g} us): {wall:8.1f} s wall "
+                  f"({s.status}; {s.steps} steps, {wall / max(1, s.steps) * 1e6:.1f} us/step)", flush=True)
+            r = refs["Radau"]
+            print(f"    ratio co-simulation / reference (Radau 1e-8): {wall / r.wall_time:.2f}")
+            if "LSODA" in refs:
+                print(f"    ratio co-simulation / reference (LSODA 1e-8): {wall / refs['LSODA'].wall_time:.2f}")
+            if not skip_baseline:
+                print(f"    ratio co-simulation / baseline: {wall / base_wall:.2f}")
+            co = load_results(tmp / f"cosim_{h:g}")
+            print(f"    journal orbit, co-simulation vs reference: RMS difference "
+                  f"{100 * orbit_rms_error(ref, co, STATIONS):.2f} %, envelope ({win:g} s windows) "
+                  f"{100 * orbit_envelope_error(ref, co, STATIONS, window=win):.2f} %", flush=True)
         if "LSODA" in refs:
             lso = load_results(tmp / "ref_LSODA")
             print(f"  journal orbit, reference LSODA 1e-8 vs Radau 1e-8: RMS difference "
@@ -189,6 +194,8 @@ def main(argv=None):
     ap.add_argument("--skip-baseline", action="store_true")
     ap.add_argument("--skip-lsoda", action="store_true", help="only the Radau reference")
     ap.add_argument("--convergence", action="store_true")
+    ap.add_argument("--cosim-steps", default="1e-5,2e-5",
+                    help="comparison: macro steps [s] of the co-simulation runs")
     ap.add_argument("--speeds", default="500,1000", help="--convergence: speeds in Hz")
     ap.add_argument("--steps", default="2e-5,1e-5,5e-6,2.5e-6", help="--convergence: macro steps [s]")
     ap.add_argument("--film-model", default="finite", help="--convergence: finite or short")
@@ -199,7 +206,8 @@ def main(argv=None):
         convergence([float(s) for s in a.speeds.split(",")], a.stop_time or 0.02,
                     [float(s) for s in a.steps.split(",")], a.film_model, a.turbocharger)
     else:
-        comparison(a.stop_time or 10.0, a.skip_cosim, a.skip_baseline, a.skip_lsoda)
+        comparison(a.stop_time or 10.0, a.skip_cosim, a.skip_baseline, a.skip_lsoda,
+                   [float(s) for s in a.cosim_steps.split(",")])
 
 
 if __name__ == "__main__":

@@ -106,9 +106,10 @@ def test_jacobi_and_extrapolation_agree_with_gauss_seidel(gs_run, laval, tmp_pat
     r_gs = load_results(gs_run[1])
     ref = r_gs["rotor.disk_centre.x"]
     scale = np.sqrt(np.mean(ref ** 2))
-    # (quadratic extrapolation is not stable with these stiff films and 0.8 g journals at 10 us,
-    # with Gauss-Seidel or Jacobi; see docs/system_file.md)
-    for kw in ({"algorithm": "jacobi"}, {"extrapolation": 1}, {"algorithm": "jacobi", "extrapolation": 1}):
+    # (Jacobi with quadratic extrapolation of the journal state is not stable with these stiff
+    # films at 10 us; see docs/system_file.md)
+    for kw in ({"algorithm": "jacobi"}, {"extrapolation": 1}, {"extrapolation": 2},
+               {"algorithm": "jacobi", "extrapolation": 1}):
         out = tmp_path / "_".join(f"{k}{v}" for k, v in kw.items())
         s = run_system(_with_master(laval, **kw), out, stop_time=0.01, progress=False)
         assert s.status == "completed", (kw, s.message)
@@ -228,12 +229,9 @@ def test_step_control_with_rollback_matches_a_small_fixed_step(laval, tmp_path):
             scale = np.sqrt(np.mean(rf[ch] ** 2))
             err = np.sqrt(np.mean((r[ch] - rf[ch]) ** 2)) / scale
             assert err < 0.02, (est, ch, err)
-        if est == "doubling":
-            # the controller took larger steps than the fine reference (measured 1931 steps, 86
-            # rejected, against 2000); the extrapolation estimator rejects most steps on this
-            # system (4364 steps, 3074 rejected: the ring makes the forces rough on the 2 us
-            # scale), so only its accuracy is asserted (docs/system_file.md)
-            assert s.steps < fine.steps
+        # the controller took larger steps than the fine reference (measured: doubling 282
+        # steps, 10 rejected; extrapolation 447, 51 rejected; against 2000)
+        assert s.steps < fine.steps
 
 
 def test_inconsistent_inputs_at_and_unknown_parameter_are_errors(laval, tmp_path):

@@ -1,7 +1,7 @@
 """Issue 5's key check: the co-simulation against the monolithic reference.
 
 Systems: seed 002 App. C.2.1 Laval rotor (examples/laval_rotor.toml: m = 0.1 kg, c_shaft =
-3000 N/mm, 0.8 g journals, gravity) in two full-floating ring bearings with finite-length films
+3000 N/mm, 5 g journals) in two full-floating ring bearings with finite-length films
 (the product default), at a fixed 1500 Hz for 20 ms from rest (journal centred, ring at rest):
 the drop into the films, the ring spin-up and the synchronous unbalance orbit; and the default
 turbocharger (seed 003 bearings, Craig-Bampton rotor) at 20 000 rad/s for 10 ms.  Master: the
@@ -21,7 +21,7 @@ linearized dynamics over the step (docs/bearing_model.md), so the coupling is a 
 implicit trapezoidal step of the whole system.  Measured (20 ms, 1500 Hz): e = 1.68 %, 0.43 %,
 0.12 %, 0.029 % at H = 20, 10, 5, 2.5 us (orders 1.97, 1.89, 2.03).  With the ring held inside
 the step (``linearization = "ring_held"``, the previous coupling) the error is first order and
-25 times larger at 10 us (10.7 %).
+25 times larger at 10 us (21.5, 10.8, 5.42, 2.71 %).
 """
 from __future__ import annotations
 
@@ -92,7 +92,7 @@ def test_ring_held_linearization_is_the_first_order_coupling(laval_runs):
         s = run_system(d, base / f"held{k}", macro_step=h, progress=False)
         assert s.status == "completed", s.message
         e.append(orbit_rms_error(ref, load_results(base / f"held{k}"), STATIONS))
-    assert e[0] > 5 * errors[H_DEFAULT], (e, errors)  # measured 10.7 % against 0.43 %
+    assert e[0] > 5 * errors[H_DEFAULT], (e, errors)  # measured 10.8 % against 0.43 %
     assert 0.7 < math.log2(e[0] / e[1]) < 1.4, e
 
 
