@@ -71,10 +71,16 @@ Newton's method, so every macro step from 1 us to 100 us is stable. <code>inputs
 <code>x + v t</code>; <code>"step_end"</code> takes them as the state at the step end (Gauss-Seidel masters
 that step the rotor first) and interpolates a cubic Hermite from the previous inputs.</p>
 <h3>Linearization</h3>
-<p><code>journal.dFx_dx ... journal.dFy_dvy</code> are the derivatives of the film force on the journal
-with respect to the journal position and velocity at the step end, with the ring held where it is:
-F(x + dx, v + dv) ~ F + dF/dx dx + dF/dv dv. A restoring film has negative direct entries. Feed them to
-the rotor's <code>&lt;station&gt;.dF..</code> inputs so that the rotor treats the films implicitly.</p>
+<p><code>journal.dFx_dx ... journal.dFy_dvy</code> and <code>journal.Fx_drift</code>, <code>journal.Fy_drift</code>
+tell a rotor with an implicit step how the force on the journal changes over its next step:
+F(t + H) ~ F + drift + dF/dx dx + dF/dv dv, with dx, dv the journal's change of position and velocity.
+A restoring film has negative direct entries. Parameter <code>linearization</code>: <code>"ring_held"</code>
+gives the film's derivatives at the step end with the ring frozen and no drift; <code>"step"</code> (default)
+gives them over one macro step with the ring's and mount's linearized dynamics in it, which takes effect
+when the inputs are the state at the step end (<code>inputs_at = "step_end"</code>, a Gauss-Seidel master
+stepping the rotor first); with <code>inputs_at = "step_start"</code> the outputs are the ring-held ones.
+Feed them to the rotor's <code>&lt;station&gt;.dF..</code> and <code>&lt;station&gt;.F*_drift</code> inputs so
+that the rotor treats the films implicitly.</p>
 <h3>Contact</h3>
 <p>Above <code>contact.eps</code> (0.98) the film force is taken at that eccentricity and a penalty contact
 (stiffness <code>contact.k</code>, damping <code>contact.d</code>, Coulomb friction <code>contact.mu</code>)
@@ -96,6 +102,7 @@ FlexibleRotor                                 FloatingRingBearing (compressor si
   omega                                   -&gt;  journal.omega
   compressor_bearing.Fx, .Fy              &lt;-  journal.Fx, journal.Fy
   compressor_bearing.dFx_dx ... .dFy_dvy  &lt;-  journal.dFx_dx ... journal.dFy_dvy
+  compressor_bearing.Fx_drift, .Fy_drift  &lt;-  journal.Fx_drift, journal.Fy_drift
 engine block (optional)                   -&gt;  housing.x, housing.y, housing.vx, housing.vy
 </pre>
 <p>As a system file of frb-cosim (the master makes exactly these connections from

@@ -9,16 +9,16 @@
     coupling output is 0 at t = 0 (rotor at rest, centred journals, zero speed), so both masters
     do the same arithmetic; they may differ only by the rounding of the step times (fmpy.ssp
     accumulates t += H, our master computes t0 + k H). Tolerance 1e-9 of each signal's range
-    (measured 1e-13 .. 1e-14).
+    (measured 4e-15 .. 4e-13).
   - with them (linear_implicit = true, H = 10 us, 5 ms): fmpy.ssp starts every input at 0 and
     does not pass the outputs after initialization, so the rotor's first step lacks the
     bearings' squeeze-film linearization dF/dv (non-zero at rest) that our master gives it; the
     runs then differ by that first-step perturbation only, which is largest in the first steps
     and decays. Tolerance 1e-3 of each signal's range over the run (measured 1.5e-8 .. 1.4e-4,
-    the maximum at step 1) and 1e-5 over the last 40 % (measured <= 1.8e-6). For scale, at this
-    step our Gauss-Seidel differs from our Jacobi by 4e-3 .. 0.24 of the range and the Jacobi
-    result shifted by one step differs from itself by 3e-3 .. 0.15 (tests/test_ssp.py figures,
-    measured with the same system), so the check still tells such errors apart.
+    the maximum at step 1) and 1e-5 over the last 40 % (measured <= 2.8e-6). For scale, at this
+    step our Gauss-Seidel differs from our Jacobi by 4e-3 .. 0.31 of the range and the Jacobi
+    result shifted by one step differs from itself by 3e-3 .. 0.15 (measured with the same
+    system), so the check still tells such errors apart.
 * Import round trip: export -> import -> the same components, parameters, connections (kinds
   included), simulation and master settings and channels; the imported system runs bitwise
   identically to the original. A hand-written foreign .ssd (inline and system-level bindings
@@ -172,7 +172,7 @@ def test_fmpy_ssp_equals_master_jacobi_without_linearization(explicit_case):
     d, ref, ssp, _ = explicit_case
     # linear_implicit = false: the linearization connections are not exported
     ends = {ec for _, _, _, ec in read_ssp(ssp).connections}
-    assert "compressor_bearing.Fx" in ends and not any("dF" in e for e in ends)
+    assert "compressor_bearing.Fx" in ends and not any("dF" in e or "drift" in e for e in ends)
     res = _run_fmpy_ssp(d, ssp)
     err = _compare(d, ref, res)
     assert max(err.values()) < 1e-9, err
