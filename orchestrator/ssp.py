@@ -798,11 +798,18 @@ def fmpy_parameter_set(path):
     fmpy 0.3's SSP runner does not apply the SSD's ParameterBindings itself and sets Real, Integer
     and Boolean values only (a Boolean from an SSV string would always come out true); this gives
     it names ``<component>.<variable>`` with Python values. A String parameter is an error naming
-    it (fmpy.ssp cannot set it).
+    it (fmpy.ssp cannot set it), and so is a component name that starts another one (fmpy.ssp
+    assigns parameters by name prefix).
     """
     from fmpy.ssp.ssd import Parameter, ParameterSet
 
     ssp = read_ssp(path)
+    names = list(ssp.components)
+    for a in names:
+        for b in names:
+            if a != b and b.startswith(a):
+                raise ValueError(f"components {a!r} and {b!r}: fmpy.ssp matches parameters to components "
+                                 f"by name prefix and would give {b!r}'s parameters to {a!r}; rename one")
     ps = ParameterSet(name="bindings")
     for c in ssp.components.values():
         for k, v in c.parameters.items():

@@ -380,3 +380,18 @@ def test_import_renames_components_the_system_file_cannot_name(env, tmp_path):
     assert ("r.compressor_bearing.x", "bearing_1.journal.x") in [(c.src, c.dst) for c in e.connections]
     assert e.components["bearing_1"].parameters["inner.C"] == pytest.approx(9e-6, rel=1e-15)
     assert "'bearing 1' is component 'bearing_1'" in out.read_text()
+
+
+def test_fmpy_parameter_set_refuses_prefix_names(implicit_case, tmp_path):
+    _, _, ssp, _ = implicit_case
+    ps = fmpy_parameter_set(ssp)
+    assert {p.name: p.value for p in ps.parameters}["turbine_bearing.ring.fixed"] == 0.0  # not "false"
+    bad = tmp_path / "prefix.ssp"
+    with zipfile.ZipFile(ssp) as zin, zipfile.ZipFile(bad, "w") as zout:
+        for item in zin.infolist():
+            data = zin.read(item.filename)
+            if item.filename == "SystemStructure.ssd":
+                data = data.replace(b'"turbine_bearing"', b'"compressor_bearing2"')
+            zout.writestr(item, data)
+    with pytest.raises(ValueError, match="'compressor_bearing' and 'compressor_bearing2'"):
+        fmpy_parameter_set(bad)
