@@ -37,7 +37,6 @@ import json
 import math
 import os
 import re
-import shutil
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path, PurePosixPath
@@ -49,7 +48,7 @@ try:  # Python 3.11+
 except ModuleNotFoundError:  # pragma: no cover - Python 3.10
     import tomli as tomllib  # type: ignore
 
-from .system_file import (BUILTIN_FMUS, SystemDefinition, load_system_file, load_system_text)
+from .system_file import SystemDefinition, load_system_file, load_system_text
 
 NS = {
     "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",

@@ -217,6 +217,7 @@ def test_libcosim_from_api_and_from_our_ssp_vs_master_from_rest(env, tmp_path):
     # power_loss there is 2 % of its maximum over the run); compare from the first step on
     assert abs(api["turbine_bearing.power_loss"][0] - ref["turbine_bearing.power_loss"][0]) > 0
     err = _errors(api, ref, first=1)
+    print(f"libcosim from rest: max rel. difference {max(err.values()):.1e} (from the first step on)")
     assert max(err.values()) < 1e-6, err
     assert max(err.values()) > 1e-12  # the initialization-mode exchange does show (see above)
     ssp = export_ssp(d, tmp_path / "system.ssp", paths=paths)

@@ -175,6 +175,7 @@ def test_fmpy_ssp_equals_master_jacobi_without_linearization(explicit_case):
     assert "compressor_bearing.Fx" in ends and not any("dF" in e or "drift" in e for e in ends)
     res = _run_fmpy_ssp(d, ssp)
     err = _compare(d, ref, res)
+    print(f"fmpy.ssp vs master, no linearization: max rel. difference {max(err.values()):.1e}")
     assert max(err.values()) < 1e-9, err
 
 
@@ -184,6 +185,8 @@ def test_fmpy_ssp_matches_master_jacobi_with_linearization(implicit_case):
     err = _compare(d, ref, res)
     assert max(err.values()) < 1e-3, err
     late = _compare(d, ref, res, start=0.6)
+    print(f"fmpy.ssp vs master, with linearization: max rel. difference {max(err.values()):.1e}, "
+          f"last 40 % {max(late.values()):.1e}")
     assert max(late.values()) < 1e-5, late  # the first-step perturbation has decayed
     assert max(err.values()) > 0.0  # (fmpy.ssp's first step has no linearization: not a copy)
 
