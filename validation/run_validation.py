@@ -29,8 +29,9 @@ Usage::
                                                          # if their runs exist)
     python3 validation/run_validation.py --report-only   # analyse existing runs only
 
-Wall time on the shared 2-core machine: C.1 about 2 min, C.2.1 about 4 min, C.2.2 about 4 min,
-each seed 003 level about 1 min (more under load).
+Wall time measured on the 2-core machine (shared, load 3 ... 10): C.1 1.7 min, C.2.1 3.5 ... 6.5 min,
+C.2.2 6.5 min, the extended C.2.2 run (20 s, with contact in the Total Instability) about 35 min,
+each seed 003 level about 2 min, the analyses a few minutes.
 """
 from __future__ import annotations
 
@@ -331,6 +332,13 @@ def measure_laval(case: Case, run_dir: Path) -> dict:
     return out
 
 
+def _status_note(m) -> list[str]:
+    if m.get("status", "completed") == "completed":
+        return []
+    return [f"**This run did not complete** (status `{m['status']}`): it ends at t = {m['stop_time']:.2f} s, "
+            f"{m['end_speed_hz']:.0f} Hz; everything below is measured up to there.", ""]
+
+
 def section_c1(m) -> list[str]:
     case, res = m["case"], m["res"]
     p = case.paper
@@ -541,10 +549,12 @@ def main(argv=None) -> int:
             run_case(CASES[k], runs, reuse=args.reuse)
     sections = {}
     for c in LAVAL_CASES:
-        if (runs / c.key / "results.h5").is_file() and _results_status(runs / c.key)[0] == "completed":
+        status = _results_status(runs / c.key)[0]
+        if status is not None:
             m = measure_laval(c, runs / c.key)
-            sections[c.key] = {"c1": section_c1, "c21": section_c21, "c22": section_c22,
-                               "c22x": section_c22}[c.key](m)
+            m["status"] = status
+            lines = {"c1": section_c1, "c21": section_c21, "c22": section_c22, "c22x": section_c22}[c.key](m)
+            sections[c.key] = lines[:2] + _status_note(m) + lines[2:]
             print(f"[{c.key}] analysed", flush=True)
     s003 = measure_seed003(SEED003_CASES, runs)
     seed_lines, seed_rows = section_seed003(s003) if s003 else ([], [])
