@@ -125,7 +125,7 @@ C21_CHANNELS = ["rotor.omega", "rotor.disk_centre.x", "left.inner.eps", "left.ou
 
 
 def test_c21_inner_whirl_at_half_journal_plus_ring_speed(env, tmp_path):
-    """Inner whirl range of the full run: 700 ... 1900 Hz. At 1200 Hz the whirl frequency is
+    """Inner whirl range of the full run: 740 ... 1880 Hz. At 1200 Hz the whirl frequency is
     near 0.5 (omega_J + omega_R) (seed 002 App. A.2) with the ring speed of this run, clearly
     apart from the outer film's 0.5 omega_R, and the inner film carries it (large inner eps)."""
     n = 1200.0
@@ -143,8 +143,8 @@ def test_c21_inner_whirl_at_half_journal_plus_ring_speed(env, tmp_path):
 
 
 def test_c21_outer_whirl_at_half_ring_speed_after_inner_passed(env, tmp_path):
-    """Outer whirl of the full run from 3600 Hz on (after the inner whirl has been passed through
-    at 1900 Hz): at 3800 Hz the whirl is at 0.5 omega_R and the outer film carries it while the
+    """Outer whirl of the full run from 2720 Hz on (after the inner whirl has been passed through
+    at 1880 Hz): at 3800 Hz the whirl is at 0.5 omega_R and the outer film carries it while the
     inner film stays near its equilibrium."""
     n = 3800.0
     r = run_at_speed("laval_rotor_c21_frb.toml", n, 0.2, tmp_path / "outer", C21_CHANNELS)
@@ -165,7 +165,7 @@ C22_F_EIG = math.sqrt(1.2e7 / 2.0) / (2.0 * math.pi)   # sqrt(c_shaft/m) = 389.9
 
 
 def test_c22_total_instability_whirls_at_the_rotor_natural_frequency(env, tmp_path):
-    """Above its Total Instability onset (the extended run-up of validation/REPORT.md) the rotor
+    """Above its Total Instability onset (2946 Hz in the run-up of validation/REPORT.md) the rotor
     whirls at sqrt(c_shaft/m) = 390 Hz (seed 002 App. C.2.2): the frequency has left both film
     whirls, above the outer film's 0.5 omega_R and far below the inner film's
     0.5 (omega_J + omega_R), and both films run near eps = 1 (the films are stiff, so the rotor

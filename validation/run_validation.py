@@ -9,6 +9,7 @@ Cases (issue 6, "Reproduce the papers"):
   (examples/laval_rotor_c21_frb.toml): inner whirl, passed through, then outer whirl;
 * ``c22``: seed 002 App. C.2.2, Laval rotor reaching Total Instability
   (examples/laval_total_instability.toml): whirl frequency jumping to sqrt(c/m) = 390 Hz;
+  ``c22x`` (only with ``--only c22x``): the same run-up continued to 6000 Hz at 300 Hz/s;
 * ``seed003``: seed 003 unbalance levels 0.05, 0.1, 0.2, 0.4 g mm on the default turbocharger
   (examples/seed003_unbalance_0p05/0p1/0p2/0p4.toml): sub-synchronous components suppressed as
   the unbalance grows.
@@ -29,9 +30,9 @@ Usage::
                                                          # if their runs exist)
     python3 validation/run_validation.py --report-only   # analyse existing runs only
 
-Wall time measured on the 2-core machine (shared, load 3 ... 10): C.1 1.7 min, C.2.1 3.5 ... 6.5 min,
-C.2.2 6.5 min, the extended C.2.2 run (20 s, with contact in the Total Instability) about 35 min,
-each seed 003 level about 2 min, the analyses a few minutes.
+Wall time measured on the 2-core machine (shared, load 3 ... 10): C.1 1.7 min, C.2.1 4 ... 6.5 min,
+C.2.2 2.5 ... 6.5 min, each seed 003 level about 2 min, the analyses a few minutes; the optional
+extended C.2.2 run (20 s, with contact in the Total Instability) more than 35 min.
 """
 from __future__ import annotations
 
@@ -99,7 +100,9 @@ SEED003_CASES = [
     for tag, u in SEED003_LEVELS
 ]
 CASES = {c.key: c for c in LAVAL_CASES + SEED003_CASES}
-GROUPS = {"c1": ["c1"], "c21": ["c21"], "c22": ["c22", "c22x"], "seed003": [c.key for c in SEED003_CASES]}
+GROUPS = {"c1": ["c1"], "c21": ["c21"], "c22": ["c22"], "seed003": [c.key for c in SEED003_CASES]}
+#: not run by default (about 35 min): the C.2.2 run-up continued to 6000 Hz; ask for it with --only c22x
+OPTIONAL = {"c22x"}
 
 
 # ------------------------------------------------------------------------------------ running
@@ -536,14 +539,16 @@ def section_seed003(ms: dict) -> list[str]:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--only", nargs="+", choices=sorted(GROUPS), help="cases to run (default: all)")
+    ap.add_argument("--only", nargs="+", choices=sorted(set(GROUPS) | set(CASES)),
+                    help="cases or groups to run (default: all but the optional c22x)")
     ap.add_argument("--reuse", action="store_true", help="keep complete runs of unchanged system files")
     ap.add_argument("--report-only", action="store_true", help="do not run; analyse the existing runs")
     ap.add_argument("--runs", default=str(REPO / "results" / "validation"), help="run directories")
     args = ap.parse_args(argv)
     runs = Path(args.runs)
     runs.mkdir(parents=True, exist_ok=True)
-    wanted = [k for g in (args.only or GROUPS) for k in GROUPS[g]]
+    wanted = list(dict.fromkeys(k for g in (args.only or GROUPS) for k in GROUPS.get(g, [g])))
+    assert all(k in CASES for k in wanted), wanted
     if not args.report_only:
         for k in wanted:
             run_case(CASES[k], runs, reuse=args.reuse)
