@@ -1,10 +1,12 @@
 """Benchmark: one FloatingRingBearing macro step at H = 10 us through fmpy's low-level fmi2 calls.
 
 One macro step = fmi2SetReal of the 9 journal and housing inputs, fmi2DoStep, fmi2GetReal of
-all Real outputs (28), with preallocated ctypes arrays, default parameters (finite film table),
+all Real outputs (30), with preallocated ctypes arrays, default parameters (finite film table),
 the journal on an eccentric whirl orbit (radius 0.4 of the inner clearance, whirl 0.45 of the
 shaft speed) at 16000 rad/s after a settling run. For comparison, in the same run:
 
+* the FMU with inputs_at = "step_end" and linearization = "step", as the Gauss-Seidel master
+  runs it (the step linearization costs about 10 more film evaluations per step);
 * the slave object called directly from Python (set_real, do_step, get_real): the adapter plus
   the core, without pythonfmu's C++/ctypes round trip;
 * the bare core, ``FloatingRingBearingCore.step_packed`` on the same inputs;
@@ -68,13 +70,16 @@ def _p10_us(samples):
 class FmuSubject:
     """An FMU instance stepped through the raw fmi2 functions with preallocated ctypes arrays."""
 
-    def __init__(self, fmu_path, name, inputs, outputs=None):
+    def __init__(self, fmu_path, name, inputs, outputs=None, strings=None, unzip=None):
         self.md = md = fmpy.read_model_description(fmu_path)
-        self.unzip = fmpy.extract(fmu_path)
+        self.unzip = unzip or fmpy.extract(fmu_path)
         s = FMU2Slave(guid=md.guid, unzipDirectory=self.unzip,
                       modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
         s.instantiate()
         s.setupExperiment(startTime=0.0)
+        vrs = {v.name: v.valueReference for v in md.modelVariables}
+        for key, value in (strings or {}).items():
+            s.setString([vrs[key]], [value])
         s.enterInitializationMode()
         s.exitInitializationMode()
         self.s = s
@@ -198,6 +203,9 @@ def main(argv=None):
         with zipfile.ZipFile(fmu) as z:
             info = json.loads(z.read("resources/frb_build_info.json"))
         subjects = {"fmu": FmuSubject(fmu, "bench", INPUTS)}
+        # as the Gauss-Seidel master runs it: inputs at the step end, the step linearization
+        subjects["fmu_gs"] = FmuSubject(fmu, "bench_gs", INPUTS, unzip=subjects["fmu"].unzip,
+                                        strings={"inputs_at": "step_end", "linearization": "step"})
         subjects["direct"] = DirectSubject(subjects["fmu"].unzip, info)
         subjects["core"] = CoreSubject()
         subjects["kernel"] = CoreSubject(kernel_only=True)
@@ -217,7 +225,7 @@ def main(argv=None):
             for name, sub in subjects.items():
                 sub.step(k, row if name != "trivial" else row[:4], record)
         fmu_out = list(subjects["fmu"].xout)
-        for name in ("fmu", "trivial"):
+        for name in ("fmu", "fmu_gs", "trivial"):
             if name in subjects:
                 subjects[name].close()
     if not all(math.isfinite(x) for x in fmu_out):
@@ -237,6 +245,10 @@ def main(argv=None):
           f"{f.n_out} Real outputs, medians of {args.steps} steps (all cases interleaved):")
     print(f"  FMU: fmi2SetReal + fmi2DoStep + fmi2GetReal : {f_all:6.1f} us per macro step (target <= 40 us)")
     print(f"       fmi2SetReal {f_set:.1f}, fmi2DoStep {f_step:.1f}, fmi2GetReal {f_get:.1f} us")
+    g = subjects["fmu_gs"]
+    g_all = _median_us([a + b + c for a, b, c in zip(*g.times)])
+    print(f"  FMU as the Gauss-Seidel master runs it (inputs_at = step_end, linearization = step): "
+          f"{g_all:6.1f} us ({g_all / f_all:.2f} x the above)")
     print(f"  slave called directly (no C++/ctypes)      : {d_all:6.1f} us "
           f"(set_real {d_set:.1f}, do_step {d_step:.1f}, get_real {d_get:.1f})")
     print(f"  bare core step_packed                      : {core:6.1f} us (numba step_kernel call {kernel:.1f} us)")
