@@ -405,14 +405,19 @@ def section_c21(m) -> list[str]:
         L.append(f"| Total Instability (not in the paper) | - | - | {ti[0]['onset_time_s']:.2f} s | "
                  f"{ti[0]['onset_speed_hz']:.0f} Hz |")
     L.append("")
+    def lam_in(r):   # median ring speed ratio within a range
+        sel = (d["time"] >= r["onset_time_s"]) & (d["time"] <= r["end_time_s"])
+        return float(np.median(d["left.ring.speed_ratio"][sel]))
+
     for r in inner[:1]:
-        nominal = 0.5 * (1 + lam)
+        li = lam_in(r)
         L.append(f"Inner whirl: median {r['frequency_hz']:.0f} Hz = {r['frequency_ratio']:.2f} x shaft speed; "
-                 f"nominal inner-film whirl 0.5 (omega_J + omega_R) = {nominal:.2f} x with the measured ring "
-                 f"speed ratio {lam:.2f}.")
+                 f"nominal inner-film whirl 0.5 (omega_J + omega_R) = {0.5 * (1 + li):.2f} x with the ring "
+                 f"speed ratio {li:.3f} measured in the range.")
     for r in outer[:1]:
-        L.append(f"Outer whirl: median {r['frequency_hz']:.0f} Hz = {r['frequency_ratio']:.3f} x shaft speed "
-                 f"(nominal 0.5 omega_R = {0.5 * lam:.3f} x).")
+        lo = lam_in(r)
+        L.append(f"Outer whirl: median {r['frequency_hz']:.0f} Hz = {r['frequency_ratio']:.3f} x shaft speed; "
+                 f"nominal 0.5 omega_R = {0.5 * lo:.3f} x with the ring speed ratio {lo:.3f} measured in the range.")
     L += ["", f"Peak eccentricities: inner {d['left.inner.eps'].max():.2f}, outer {d['left.outer.eps'].max():.2f}.", ""]
     L += _ranges_md(res, m["table"])
     return L
