@@ -24,7 +24,7 @@ import numpy as np
 import pytest
 
 fmpy = pytest.importorskip("fmpy")
-from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import example, HealthCheck, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
 from fmu_helpers import CLEAN_PRELUDE, Inst, fmu_cache_env, run_clean  # noqa: E402,F401
@@ -632,6 +632,10 @@ def test_fuzzed_inputs_through_the_fmu_never_crash_or_give_nan(md, unzipped):
 @settings(max_examples=60, deadline=None, database=None)
 @given(rows=st.lists(_INPUT_ROW, min_size=1, max_size=4), h=st.sampled_from([1e-6, 1e-5, 1e-4]),
        fixed=st.booleans(), at_end=st.booleans())
+# found in CI: a housing 1e10 m away and a journal at -2.4e16 m/s leave a ring state from
+# which even valid inputs fail (the same way in both cores)
+@example(rows=[(-1.6849043247315553e-05, 0.0, 0.0, -2.3579293624312196e+16, 0.0, 1e10, 0.0, 0.0, 0.0),
+               (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, float("nan"))], h=1e-6, fixed=False, at_end=False)
 def test_fuzzed_core_steps_raise_bearing_error_or_give_finite_outputs(rows, h, fixed, at_end):
     """Each step either raises BearingError (and a continuation with valid inputs is then the
     same as if the failed step had never been tried) or gives finite outputs."""
@@ -648,10 +652,20 @@ def test_fuzzed_core_steps_raise_bearing_error_or_give_finite_outputs(rows, h, f
             after = core.get_state()
             assert all(np.array_equal(np.asarray(x), np.asarray(y)) for x, y in zip(before, after))
             twin.set_state(before)
+            # the continuation from there behaves the same in both: the same outputs, or (from
+            # a state earlier absurd inputs drove the ring into) the same BearingError
+            got = []
             for c in (core, twin):
-                c.step(t, h, u0[:5], u0[5:])
-            np.testing.assert_array_equal(core.outputs(), twin.outputs())
-            np.testing.assert_array_equal(core.y, twin.y)
+                try:
+                    c.step(t, h, u0[:5], u0[5:])
+                    got.append((c.outputs().copy(), c.y.copy()))
+                except BearingError as exc:
+                    got.append(str(exc))
+            if isinstance(got[0], str) or isinstance(got[1], str):
+                assert got[0] == got[1], got
+            else:
+                np.testing.assert_array_equal(got[0][0], got[1][0])
+                np.testing.assert_array_equal(got[0][1], got[1][1])
             break
         assert all(math.isfinite(v) for v in row)
         assert np.all(np.isfinite(core.outputs())), row
