@@ -513,7 +513,7 @@ def outputs(p, gi, go, model, ci, dui, dai, emi, co, duo, dao, emo, j0, j1, h0, 
 
 @nb.njit(cache=True)
 def step_linearization(p, gi, go, model, ci, dui, dai, emi, co, duo, dao, emo, j0, j1, h0, h1,
-                       big_h, y, scale, active, lin, drift, scratch):
+                       big_h, y, scale, active, lin, drift, scratch, iscratch):
     """Linearization of the journal force over the next macro step H, with the ring's (and
     mount's) own dynamics in it (``linearization = "step"``, docs/bearing_model.md).
 
@@ -531,23 +531,51 @@ def step_linearization(p, gi, go, model, ci, dui, dai, emi, co, duo, dao, emo, j
     Z tends to it as H -> 0."""
     na = active.shape[0]
     nf = ci.shape[0]
-    jm = np.empty(5)
-    hm = np.empty(6)
+    # all work arrays are views of ``scratch`` (no allocation in the step): outputs() is done
+    # with it by now
+    o = 0
+    jm = scratch[o:o + 5]
+    o += 5
+    hm = scratch[o:o + 6]
+    o += 6
+    work = scratch[o:o + 3 * nf].reshape((nf, 3))
+    o += 3 * nf
+    res_i = scratch[o:o + N_RES]
+    o += N_RES
+    res_o = scratch[o:o + N_RES]
+    o += N_RES
+    f0 = scratch[o:o + N_STATE]
+    o += N_STATE
+    f1 = scratch[o:o + N_STATE]
+    o += N_STATE
+    yy = scratch[o:o + N_STATE]
+    o += N_STATE
+    A = scratch[o:o + na * na].reshape((na, na))
+    o += na * na
+    M = scratch[o:o + na * na].reshape((na, na))
+    o += na * na
+    Fz = scratch[o:o + 2 * na].reshape((2, na))
+    o += 2 * na
+    rhs = scratch[o:o + 5 * na].reshape((na, 5))
+    o += 5 * na
+    Fu = scratch[o:o + 8].reshape((2, 4))
+    o += 8
+    jp = scratch[o:o + 5]
+    o += 5
+    col = scratch[o:o + na]
+    o += na
+    if o > scratch.shape[0] or na > iscratch.shape[0]:
+        return ST_NEWTON  # (cannot happen with SCRATCH_SIZE and N_STATE as they are)
+    piv = iscratch[0:na]
     boundary_motion(p, j0, j1, h0, h1, big_h, big_h, jm, hm)
-    work = np.empty((nf, 3))
-    res_i = np.empty(N_RES)
-    res_o = np.empty(N_RES)
-    f0 = np.empty(N_STATE)
-    f1 = np.empty(N_STATE)
-    yy = y.copy()
+    for i in range(N_STATE):
+        yy[i] = y[i]
     st = evaluate(p, gi, go, model, ci, dui, dai, emi, co, duo, dao, emo, yy, jm, hm, work,
                   res_i, res_o, f0)
     if st != ST_OK:
         return st
     fx0 = res_i[R_FX]
     fy0 = res_i[R_FY]
-    A = np.empty((na, na))
-    Fz = np.empty((2, na))
     for c in range(na):
         k = active[c]
         d = 1e-6 * scale[k]
@@ -562,9 +590,6 @@ def step_linearization(p, gi, go, model, ci, dui, dai, emi, co, duo, dao, emo, j
             A[r_, c] = (f1[active[r_]] - f0[active[r_]]) / d
         Fz[0, c] = (res_i[R_FX] - fx0) / d
         Fz[1, c] = (res_i[R_FY] - fy0) / d
-    rhs = np.empty((na, 5))
-    Fu = np.empty((2, 4))
-    jp = np.empty(5)
     c_i = gi[2]
     wr = 0.0 if p[P_FIXED] != 0.0 else y[4]
     for c in range(4):
@@ -584,18 +609,15 @@ def step_linearization(p, gi, go, model, ci, dui, dai, emi, co, duo, dao, emo, j
         Fu[1, c] = (res_i[R_FY] - fy0) / d
     for r_ in range(na):
         rhs[r_, 0] = big_h * f0[active[r_]]
-    M = np.empty((na, na))
     for r_ in range(na):
         for c in range(na):
             M[r_, c] = (1.0 if r_ == c else 0.0) - 0.5 * big_h * A[r_, c]
-    piv = np.empty(na, dtype=np.int64)
     if not _lu_factor(M, piv, na):  # (I - H/2 A) singular: keep the ring-held linearization
         for i in range(2):
             drift[i] = 0.0
             for q in range(4):
                 lin[(2 * i + q) if q < 2 else (4 + 2 * i + (q - 2))] = Fu[i, q]
         return ST_OK
-    col = np.empty(na)
     X = rhs
     for q in range(5):
         for r_ in range(na):
@@ -684,7 +706,7 @@ def step_kernel(model, params, coef_i, coef_o, inputs, big_h, y, active, jac, ws
     if step_lin:
         st = step_linearization(p, gi, go, model, coef_i, dui, dai, emi, coef_o, duo, dao, emo,
                                 j0, j1, h0, h1, big_h, y, scale, active, lin,
-                                results[OFF_DRIFT:OFF_DRIFT + 2], scratch)
+                                results[OFF_DRIFT:OFF_DRIFT + 2], scratch, iscratch)
         if st != ST_OK:
             return st
     wr = 0.0 if p[P_FIXED] != 0.0 else y[4]

@@ -44,6 +44,7 @@ from fmu_bearing.bearing_core import OUTPUT_NAMES as BEARING_OUTPUTS
 from fmu_bearing.bearing_core import FloatingRingBearingCore
 from fmu_bearing.bearing_params import OUTPUTS as _BEARING_OUTPUT_SPECS
 from fmu_bearing.film_global import R_FX, R_FY, N_RES
+from fmu_rotor.fmu_interface import STATION_INPUTS as _ROTOR_STATION_INPUTS
 from orchestrator.results import ResultWriter
 
 ROTOR_FMU = "FlexibleRotor"
@@ -54,8 +55,8 @@ DEFAULT_ATOL = 1e-8
 
 _BEARING_UNITS = {s.name: s.unit or "" for s in _BEARING_OUTPUT_SPECS}
 _BEARING_TYPES = {s.name: s.type for s in _BEARING_OUTPUT_SPECS}
-_STATION_FORCE_INPUTS = ("Fx", "Fy", "dFx_dx", "dFx_dy", "dFy_dx", "dFy_dy",
-                         "dFx_dvx", "dFx_dvy", "dFy_dvx", "dFy_dvy", "Fx_drift", "Fy_drift")
+#: the rotor's per-station inputs, each driven by the bearing output journal.<suffix>
+_STATION_FORCE_INPUTS = tuple(suffix for suffix, _unit, _desc in _ROTOR_STATION_INPUTS)
 
 
 class ReferenceError(ValueError):

@@ -150,6 +150,14 @@ class SystemDefinition:
 
 # ---------------------------------------------------------------------------------- helpers
 
+def parse_toml(text: str, name: str) -> dict:
+    """TOML text as a dict; a syntax error becomes a ValueError that names the file."""
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"{name}: not valid TOML: {exc}") from None
+
+
 def _check_keys(table: dict, allowed, where: str) -> None:
     for key in table:
         if key not in allowed:
@@ -208,10 +216,7 @@ def load_system_file(path) -> SystemDefinition:
 
 def load_system_text(text: str, name: str = "<string>", base_dir=None, _path=None) -> SystemDefinition:
     """Parse a system file from text; relative paths resolve against ``base_dir`` (default cwd)."""
-    try:
-        doc = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"{name}: not valid TOML: {exc}") from None
+    doc = parse_toml(text, name)
     base = Path(base_dir) if base_dir is not None else Path.cwd()
     _check_keys(doc, _TOP, "the system file (top level)")
     title = doc.get("title", "")

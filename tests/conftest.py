@@ -15,6 +15,23 @@ import pytest
 _STATUS = {}
 
 
+@pytest.fixture(scope="session")
+def env(tmp_path_factory):
+    """Build caches of the co-simulation tests: the built-in FMUs and their extracted cores go
+    to session temp dirs shared by every module that asks (built once per session), not to
+    the user's ~/.cache."""
+    base = tmp_path_factory.getbasetemp()
+    keys = {"FRB_COSIM_FMU_CACHE": str(base / "cosim_cores"), "FRB_COSIM_BUILD_CACHE": str(base / "cosim_fmus")}
+    old = {k: os.environ.get(k) for k in keys}
+    os.environ.update(keys)
+    yield keys
+    for k, v in old.items():
+        if v is None:
+            os.environ.pop(k, None)
+        else:
+            os.environ[k] = v
+
+
 @pytest.hookimpl(trylast=True)
 def pytest_sessionfinish(session, exitstatus):
     _STATUS["code"] = int(exitstatus)

@@ -32,20 +32,6 @@ LAVAL = REPO / "examples" / "laval_rotor_frb.toml"
 
 
 @pytest.fixture(scope="session")
-def env(tmp_path_factory):
-    base = tmp_path_factory.getbasetemp()
-    keys = {"FRB_COSIM_FMU_CACHE": str(base / "cosim_cores"), "FRB_COSIM_BUILD_CACHE": str(base / "cosim_fmus")}
-    old = {k: os.environ.get(k) for k in keys}
-    os.environ.update(keys)
-    yield keys
-    for k, v in old.items():
-        if v is None:
-            os.environ.pop(k, None)
-        else:
-            os.environ[k] = v
-
-
-@pytest.fixture(scope="session")
 def laval(env):
     return load_system_file(LAVAL)
 

@@ -146,20 +146,6 @@ RUNNER = textwrap.dedent(r"""
 """)
 
 
-@pytest.fixture(scope="module")
-def env(tmp_path_factory):
-    base = tmp_path_factory.getbasetemp()
-    keys = {"FRB_COSIM_FMU_CACHE": str(base / "cosim_cores"), "FRB_COSIM_BUILD_CACHE": str(base / "cosim_fmus")}
-    old = {k: os.environ.get(k) for k in keys}
-    os.environ.update(keys)
-    yield keys
-    for k, v in old.items():
-        if v is None:
-            os.environ.pop(k, None)
-        else:
-            os.environ[k] = v
-
-
 def _libcosim(tmp, mode, d, paths=None, ssp=None):
     spec = {"mode": mode, "n": N, "h_ns": int(round(H * 1e9)), "signals": list(SIGNALS),
             "out": str(tmp / f"libcosim_{mode}.npz")}

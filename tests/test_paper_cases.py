@@ -44,21 +44,6 @@ sys.path.insert(0, str(REPO / "validation"))
 import spectra  # noqa: E402  (validation/spectra.py)
 
 
-@pytest.fixture(scope="module")
-def env(tmp_path_factory):
-    base = tmp_path_factory.getbasetemp()
-    # the same session caches as tests/test_cosim_run.py: the FMUs are built and compiled once
-    keys = {"FRB_COSIM_FMU_CACHE": str(base / "cosim_cores"), "FRB_COSIM_BUILD_CACHE": str(base / "cosim_fmus")}
-    old = {k: os.environ.get(k) for k in keys}
-    os.environ.update(keys)
-    yield keys
-    for k, v in old.items():
-        if v is None:
-            os.environ.pop(k, None)
-        else:
-            os.environ[k] = v
-
-
 def run_at_speed(example: str, speed_hz: float, stop_time: float, out: Path, channels=None, **rotor):
     """Run an example system at a constant shaft speed; returns the results array."""
     d = load_system_file(EXAMPLES / example)

@@ -78,20 +78,6 @@ SIGNALS = ("rotor.compressor_bearing.x", "rotor.turbine_bearing.y", "rotor.compr
            "turbine_bearing.inner.eps", "compressor_bearing.outer.eps")
 
 
-@pytest.fixture(scope="module")
-def env(tmp_path_factory):
-    base = tmp_path_factory.getbasetemp()
-    keys = {"FRB_COSIM_FMU_CACHE": str(base / "cosim_cores"), "FRB_COSIM_BUILD_CACHE": str(base / "cosim_fmus")}
-    old = {k: os.environ.get(k) for k in keys}
-    os.environ.update(keys)
-    yield keys
-    for k, v in old.items():
-        if v is None:
-            os.environ.pop(k, None)
-        else:
-            os.environ[k] = v
-
-
 def _system(tmp, name, *, li, h, stop):
     p = tmp / f"{name}.toml"
     p.write_text(SYSTEM.format(li="true" if li else "false", h=h, stop=stop))

@@ -35,8 +35,8 @@ try:  # Python 3.11+
 except ModuleNotFoundError:  # pragma: no cover - Python 3.10
     import tomli as tomllib  # type: ignore
 
-from orchestrator.system_file import (DEFAULT_SYSTEM_FILE, SystemDefinition, load_system_file,
-                                      load_system_text)
+from orchestrator.system_file import (DEFAULT_SYSTEM_FILE, SystemDefinition, _check_keys,
+                                      load_system_file, load_system_text, parse_toml)
 
 METHODS = ("full_factorial", "latin_hypercube", "monte_carlo")
 SCALES = ("linear", "log")
@@ -193,12 +193,6 @@ def _is_number(v) -> bool:
     return not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(v)
 
 
-def _check_keys(table: dict, allowed, where: str) -> None:
-    for key in table:
-        if key not in allowed:
-            raise ValueError(f"unknown key {key!r} in {where} (allowed: {', '.join(allowed)})")
-
-
 def bearing_components(system: SystemDefinition) -> list[str]:
     """Components the analysis reports per bearing: those on a rotor station or built-in bearings."""
     return [c.name for c in system.components.values() if c.station or c.fmu == "FloatingRingBearing"]
@@ -271,10 +265,7 @@ def load_study_file(path) -> StudyDefinition:
 
 def load_study_text(text: str, name: str = "<string>", base_dir=None, _path=None) -> StudyDefinition:
     """Parse a study file from text; relative paths resolve against ``base_dir`` (default cwd)."""
-    try:
-        doc = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"{name}: not valid TOML: {exc}") from None
+    doc = parse_toml(text, name)
     base = Path(base_dir) if base_dir is not None else Path.cwd()
     _check_keys(doc, _TOP, "the study file (top level)")
     title = doc.get("title", "")
