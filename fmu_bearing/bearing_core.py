@@ -101,7 +101,6 @@ class FloatingRingBearingCore:
         pk[rd.OFF_SLICE:rd.N_PACKED] = [sl[1], sl[2], sl[3], sl[5], sl[6], sl[7]]
         self.params = pk
         self._coef_i, self._coef_o = sl[0], sl[4]
-        self._step_at_end = pv[rd.P_INPUTS_AT] != 0.0
         self.y = np.zeros(rd.N_STATE)
         active = [] if p["ring.fixed"] else [0, 1, 2, 3, 4]
         if p["mount.elastic"]:
@@ -109,13 +108,15 @@ class FloatingRingBearingCore:
             active += [5, 6] if massless else [5, 6, 7, 8]
         self.active = np.array(active if active else [0], dtype=np.int64)
         self.jac = np.zeros((len(self.active), len(self.active)))
-        self.ws = np.zeros(4)
+        self.ws = np.zeros(rd.N_WS)
         self.inputs = np.zeros(rd.N_INPUTS)
         self.time = 0.0
         self._scratch = np.zeros(rd.SCRATCH_SIZE)
         self._iscratch = np.zeros(16, dtype=np.int64)
         self._results = np.zeros(rd.N_RESULTS)
         self._outputs = np.zeros(len(OUTPUT_NAMES))
+        self._backup = np.zeros(rd.N_INPUTS + rd.N_STATE + self.jac.size + rd.N_WS + rd.N_RESULTS
+                                + len(OUTPUT_NAMES))
         self._viscous = p["viscosity_model"] != "constant"
         self._set_viscosity(None)
 
@@ -172,30 +173,15 @@ class FloatingRingBearingCore:
         self.step_packed(t, h, j, hs)
 
     def step_packed(self, t: float, h: float, journal: np.ndarray, housing: np.ndarray) -> int:
-        """Fast path of :meth:`step` for checked float arrays (journal 5, housing 4)."""
-        nj, nh = rd.N_JOURNAL, rd.N_HOUSING
-        inp = self.inputs
-        saved_inputs = inp.copy()
-        if self._step_at_end:
-            inp[0:nj] = inp[nj:2 * nj]
-            inp[2 * nj:2 * nj + nh] = inp[2 * nj + nh:]
-            inp[nj:2 * nj] = journal
-            inp[2 * nj + nh:] = housing
-        else:
-            inp[0:nj] = journal
-            inp[nj:2 * nj] = journal
-            inp[2 * nj:2 * nj + nh] = housing
-            inp[2 * nj + nh:] = housing
-        y = self.y.copy()
-        saved = (self.jac.copy(), self.ws.copy(), self._outputs.copy(), self._results.copy(),
-                 saved_inputs)
-        status = self._kernel(h, y, True)
+        """Fast path of :meth:`step` for checked float arrays (journal 5, housing 4).  A failed
+        step keeps nothing (the kernel restores its state, ring_dynamics.advance_kernel)."""
+        status = rd.advance_kernel(self.model, self.params, self._coef_i, self._coef_o,
+                                   self.inputs, journal, housing, h, self.y, self.active,
+                                   self.jac, self.ws, self._scratch, self._iscratch,
+                                   self._results, GATHER, self._outputs, self._backup)
         if status != 0:
-            # nothing of the failed step is kept
-            self.jac[:], self.ws[:], self._outputs[:], self._results[:], inp[:] = saved
             raise BearingError(f"bearing step t={t} s, h={h} s failed: "
                                f"{rd.STATUS_TEXT.get(status, status)}; the state is kept at t={self.time}")
-        self.y[:] = y
         self.time = float(t + h)
         return status
 

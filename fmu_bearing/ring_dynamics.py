@@ -43,6 +43,8 @@ N_PARAM = 14
 N_JOURNAL, N_HOUSING = 5, 4
 
 ST_NEWTON = 10
+#: length of the integrator work-state vector ``ws`` (see advance)
+N_WS = 5
 STATUS_TEXT = {0: "ok", 1: "non-finite film state", 2: "film state outside the table",
                10: "ring integration did not converge"}
 
@@ -289,10 +291,15 @@ def advance(p, gi, go, model, ci, dui, dai, emi, co, duo, dao, emo, j0, j1, h0, 
             big_h, y, scale, active, jac, ws, scratch, iscratch):
     """Advance ``y`` over the macro step ``big_h`` (in place). Returns a status code.
 
-    ``jac`` (n_active square) and ``ws`` ([jacobian valid, sub-steps since computed, Newton
-    iterations, Jacobian evaluations], the last two counters for diagnostics) are
-    the reusable Jacobian and its bookkeeping: a simplified Newton iteration uses it until
-    it converges slowly, then it is recomputed (it is part of the state for exact restarts)."""
+    ``jac`` (n_active square) and ``ws`` (N_WS: [jacobian valid (2: fresh at this state, from
+    step_linearization), sub-steps since computed, Newton iterations, Jacobian evaluations,
+    last contraction rate], the counters for diagnostics) are the reusable Jacobian and its
+    bookkeeping: a simplified Newton iteration uses it until it converges slowly, then it is
+    recomputed (it is part of the state for exact restarts).  When the step starts with a
+    Jacobian from its own start state (ws[0] = 2), a stage counts as converged after its first
+    iteration when theta / (1 - theta) times the update is below the tolerance, theta the last
+    contraction rate (Hairer & Wanner IV.8, eq. 8.12): about 5 instead of 8 iterations per
+    10 us macro step."""
     n = N_STATE
     na = active.shape[0]
     nf = ci.shape[0]
@@ -323,13 +330,16 @@ def advance(p, gi, go, model, ci, dui, dai, emi, co, duo, dao, emo, j0, j1, h0, 
     halvings = 0
     fresh = False
     have_slope = False
+    # a Jacobian from this very state (step_linearization): a small, steady contraction rate,
+    # so the first iteration may already be accepted on the error it predicts
+    eta_first = ws[0] == 2.0
     while tau < big_h * (1.0 - 1e-12):
         h = min(h, big_h - tau)
-        st = _rhs(p, gi, go, model, ci, dui, dai, emi, co, duo, dao, emo, j0, j1, h0, h1,
-                  big_h, tau, y, jm, hm, work, res_i, res_o, f0)
-        if st != ST_OK:
-            return st
         if ws[0] == 0.0 or ws[1] >= 200.0:
+            st = _rhs(p, gi, go, model, ci, dui, dai, emi, co, duo, dao, emo, j0, j1, h0, h1,
+                      big_h, tau, y, jm, hm, work, res_i, res_o, f0)
+            if st != ST_OK:
+                return st
             st = _jacobian(p, gi, go, model, ci, dui, dai, emi, co, duo, dao, emo, j0, j1, h0,
                            h1, big_h, tau, y, f0, active, scale, jm, hm, work, res_i, res_o,
                            ys, f1, jac)
@@ -388,11 +398,18 @@ def advance(p, gi, go, model, ci, dui, dai, emi, co, duo, dao, emo, j0, j1, h0, 
                     break
                 # converged when the update, or the remaining error estimated from the
                 # contraction rate theta (Hairer & Wanner IV.8), is below the tolerance
-                theta = err / err_prev if it > 0 and err_prev > 0.0 else 0.0
+                # (at the first iteration theta is the rate of the previous stage, ws[4]:
+                # Hairer & Wanner IV.8, eq. 8.12 with eta_0 from the last rate)
+                if it > 0:
+                    theta = err / err_prev if err_prev > 0.0 else 0.0
+                    ws[4] = theta
+                else:
+                    theta = max(ws[4], 1e-3)
                 if it > 0 and theta >= 1.0 and err > 1.0:
                     ok = False                   # diverging: fresh Jacobian or smaller step
                     break
-                if err < 1.0 or (it > 0 and theta < 1.0 and err * theta / (1.0 - theta) < 1.0):
+                if err < 1.0 or ((it > 0 or eta_first) and theta < 1.0
+                                 and err * theta / (1.0 - theta) < 1.0):
                     converged = True
                     if it > 5:
                         slow = True
@@ -422,13 +439,11 @@ def advance(p, gi, go, model, ci, dui, dai, emi, co, duo, dao, emo, j0, j1, h0, 
         if slow:
             ws[0] = 0.0
         fresh = False
-    # keep the algebraic mount rate consistent with the final state
-    st = _rhs(p, gi, go, model, ci, dui, dai, emi, co, duo, dao, emo, j0, j1, h0, h1, big_h,
-              big_h, y, jm, hm, work, res_i, res_o, f0)
+    # (the outputs evaluated next at this state set the algebraic rate of a massless mount)
     for k in range(n):
         if not (abs(y[k]) < 1e300):
             return 1
-    return st
+    return ST_OK
 
 
 @nb.njit(cache=True)
@@ -513,7 +528,8 @@ def outputs(p, gi, go, model, ci, dui, dai, emi, co, duo, dao, emo, j0, j1, h0, 
 
 @nb.njit(cache=True)
 def step_linearization(p, gi, go, model, ci, dui, dai, emi, co, duo, dao, emo, j0, j1, h0, h1,
-                       big_h, y, scale, active, lin, drift, scratch, iscratch):
+                       big_h, y, scale, active, lin, drift, jac, ws, scratch, iscratch,
+                       generic=False):
     """Linearization of the journal force over the next macro step H, with the ring's (and
     mount's) own dynamics in it (``linearization = "step"``, docs/bearing_model.md).
 
@@ -528,7 +544,9 @@ def step_linearization(p, gi, go, model, ci, dui, dai, emi, co, duo, dao, emo, j
     Z goes to the 8 entries of ``lin`` (dF/d(x, y) then dF/d(vx, vy)); D (N) goes to
     ``drift``: the force change over the step that the bearing's own state motion brings at
     fixed journal motion.  F_u is the ring-held linearization (here by forward differences);
-    Z tends to it as H -> 0."""
+    Z tends to it as H -> 0.  A is also left in ``jac`` (ws[0] = 2: fresh at this state): the
+    next macro step starts from this state, and its SDIRK stages converge in about two
+    simplified Newton iterations with it (about three with a Jacobian kept over many steps)."""
     na = active.shape[0]
     nf = ci.shape[0]
     # all work arrays are views of ``scratch`` (no allocation in the step): outputs() is done
@@ -568,6 +586,113 @@ def step_linearization(p, gi, go, model, ci, dui, dai, emi, co, duo, dao, emo, j
         return ST_NEWTON  # (cannot happen with SCRATCH_SIZE and N_STATE as they are)
     piv = iscratch[0:na]
     boundary_motion(p, j0, j1, h0, h1, big_h, big_h, jm, hm)
+    if not generic and p[P_FIXED] == 0.0 and p[P_ELASTIC] == 0.0 and na == 5:
+        st = _rigid_mount_derivatives(p, gi, go, model, ci, dui, dai, emi, co, duo, dao, emo,
+                                      y, scale, jm, hm, work, res_i, res_o, f0, A, Fz, Fu, rhs,
+                                      big_h)
+        if st != ST_OK:
+            return st
+    else:
+        st = _generic_derivatives(p, gi, go, model, ci, dui, dai, emi, co, duo, dao, emo, y,
+                                  scale, active, jm, hm, jp, work, res_i, res_o, f0, f1, yy, A,
+                                  Fz, Fu, rhs, big_h)
+        if st != ST_OK:
+            return st
+    for r_ in range(na):
+        for c in range(na):
+            jac[r_, c] = A[r_, c]
+    ws[0] = 2.0
+    ws[1] = 0.0
+    return _condense_step(na, big_h, f0, active, A, M, Fz, Fu, rhs, col, piv, lin, drift)
+
+
+@nb.njit(cache=True)
+def _rigid_mount_derivatives(p, gi, go, model, ci, dui, dai, emi, co, duo, dao, emo, y, scale,
+                             jm, hm, work, res_i, res_o, f0, A, Fz, Fu, rhs, big_h):
+    """A, F_z, F_u, H/2 B (into rhs[:, 1:5]) and f (f0) of a floating ring on a rigid mount
+    from 12 single-film evaluations: the inner film depends on journal - ring, so one
+    perturbation of its gap gives both the journal and (negated) the ring derivative.
+    States (x_R, y_R, vx_R, vy_R, omega_R); see step_linearization."""
+    mr = p[P_MR]
+    jr = p[P_JR]
+    rx, ry, rvx, rvy, wr = y[0], y[1], y[2], y[3], y[4]
+    ix = jm[0] - rx
+    iy = jm[1] - ry
+    ivx = jm[2] - rvx
+    ivy = jm[3] - rvy
+    ox = rx - hm[0]
+    oy = ry - hm[1]
+    ovx = rvx - hm[2]
+    ovy = rvy - hm[3]
+    st = film_global(model, ci, dui, dai, emi, gi, ix, iy, ivx, ivy, jm[4], wr, work, res_i)
+    if st != ST_OK:
+        return st
+    fix, fiy, tbi = res_i[R_FX], res_i[R_FY], res_i[R_TB]
+    st = film_global(model, co, duo, dao, emo, go, ox, oy, ovx, ovy, wr, 0.0, work, res_o)
+    if st != ST_OK:
+        return st
+    fox, foy, tjo = res_o[R_FX], res_o[R_FY], res_o[R_TJ]
+    f0[0] = rvx
+    f0[1] = rvy
+    f0[2] = (-fix + fox) / mr
+    f0[3] = (-fiy + foy) / mr - p[P_G]
+    f0[4] = (tbi + tjo) / jr
+    c_i = gi[2]
+    for q in range(5):
+        # inner film: gap (x, y, vx, vy) then the ring spin (its omega_b)
+        if q < 2:
+            d = 1e-6 * c_i
+        elif q < 4:
+            d = 1e-6 * c_i * (abs(jm[4]) + abs(wr) + 1e3)
+        else:
+            d = 1e-6 * scale[4]
+        st = film_global(model, ci, dui, dai, emi, gi, ix + (d if q == 0 else 0.0),
+                         iy + (d if q == 1 else 0.0), ivx + (d if q == 2 else 0.0),
+                         ivy + (d if q == 3 else 0.0), jm[4], wr + (d if q == 4 else 0.0),
+                         work, res_i)
+        if st != ST_OK:
+            return st
+        gx = (res_i[R_FX] - fix) / d
+        gy = (res_i[R_FY] - fiy) / d
+        gt = (res_i[R_TB] - tbi) / d
+        sgn = -1.0 if q < 4 else 1.0        # d(gap)/d(ring state)
+        Fz[0, q] = sgn * gx
+        Fz[1, q] = sgn * gy
+        A[2, q] = -sgn * gx / mr
+        A[3, q] = -sgn * gy / mr
+        A[4, q] = sgn * gt / jr
+        if q < 4:
+            Fu[0, q] = gx
+            Fu[1, q] = gy
+            rhs[0, 1 + q] = 0.0
+            rhs[1, 1 + q] = 0.0
+            rhs[2, 1 + q] = -0.5 * big_h * gx / mr
+            rhs[3, 1 + q] = -0.5 * big_h * gy / mr
+            rhs[4, 1 + q] = 0.5 * big_h * gt / jr
+    for q in range(5):
+        # outer film: gap = ring - bore (x, y, vx, vy), then the ring spin (its omega_j)
+        d = 1e-6 * scale[q]
+        st = film_global(model, co, duo, dao, emo, go, ox + (d if q == 0 else 0.0),
+                         oy + (d if q == 1 else 0.0), ovx + (d if q == 2 else 0.0),
+                         ovy + (d if q == 3 else 0.0), wr + (d if q == 4 else 0.0), 0.0, work,
+                         res_o)
+        if st != ST_OK:
+            return st
+        A[2, q] += (res_o[R_FX] - fox) / d / mr
+        A[3, q] += (res_o[R_FY] - foy) / d / mr
+        A[4, q] += (res_o[R_TJ] - tjo) / d / jr
+    for q in range(5):
+        A[0, q] = 1.0 if q == 2 else 0.0
+        A[1, q] = 1.0 if q == 3 else 0.0
+    return ST_OK
+
+
+@nb.njit(cache=True)
+def _generic_derivatives(p, gi, go, model, ci, dui, dai, emi, co, duo, dao, emo, y, scale,
+                         active, jm, hm, jp, work, res_i, res_o, f0, f1, yy, A, Fz, Fu, rhs,
+                         big_h):
+    """A, F_z, F_u, H/2 B and f by forward differences of ``evaluate`` (any ring and mount)."""
+    na = active.shape[0]
     for i in range(N_STATE):
         yy[i] = y[i]
     st = evaluate(p, gi, go, model, ci, dui, dai, emi, co, duo, dao, emo, yy, jm, hm, work,
@@ -607,6 +732,13 @@ def step_linearization(p, gi, go, model, ci, dui, dai, emi, co, duo, dao, emo, j
             rhs[r_, 1 + c] = 0.5 * big_h * (f1[active[r_]] - f0[active[r_]]) / d
         Fu[0, c] = (res_i[R_FX] - fx0) / d
         Fu[1, c] = (res_i[R_FY] - fy0) / d
+    return ST_OK
+
+
+@nb.njit(cache=True)
+def _condense_step(na, big_h, f0, active, A, M, Fz, Fu, rhs, col, piv, lin, drift):
+    """lin = F_u + F_z S H/2 B and drift = F_z S H f, S = (I - H/2 A)^-1 (step_linearization);
+    ``rhs[:, 1:5]`` holds H/2 B on entry."""
     for r_ in range(na):
         rhs[r_, 0] = big_h * f0[active[r_]]
     for r_ in range(na):
@@ -706,7 +838,7 @@ def step_kernel(model, params, coef_i, coef_o, inputs, big_h, y, active, jac, ws
     if step_lin:
         st = step_linearization(p, gi, go, model, coef_i, dui, dai, emi, coef_o, duo, dao, emo,
                                 j0, j1, h0, h1, big_h, y, scale, active, lin,
-                                results[OFF_DRIFT:OFF_DRIFT + 2], scratch, iscratch)
+                                results[OFF_DRIFT:OFF_DRIFT + 2], jac, ws, scratch, iscratch)
         if st != ST_OK:
             return st
     wr = 0.0 if p[P_FIXED] != 0.0 else y[4]
@@ -720,6 +852,71 @@ def step_kernel(model, params, coef_i, coef_o, inputs, big_h, y, active, jac, ws
     for k in range(gather.shape[0]):
         out[k] = results[gather[k]]
     return ST_OK
+
+
+@nb.njit(cache=True)
+def advance_kernel(model, params, coef_i, coef_o, inputs, journal, housing, big_h, y, active,
+                   jac, ws, scratch, iscratch, results, gather, out, backup):
+    """One macro step with its inputs: shift the new journal (5) and housing (4) inputs in
+    (``inputs_at = step_end``: the previous step-end inputs become the step start; else both
+    ends are the new inputs), then :func:`step_kernel`.  A failed step leaves nothing behind:
+    inputs, y, jac, ws, results and out are restored from ``backup`` (at least
+    N_INPUTS + N_STATE + jac.size + N_WS + N_RESULTS + out.size long)."""
+    nj = N_JOURNAL
+    nh = N_HOUSING
+    na2 = jac.shape[0] * jac.shape[1]
+    no = out.shape[0]
+    o_y = N_INPUTS
+    o_jac = o_y + N_STATE
+    o_ws = o_jac + na2
+    o_res = o_ws + N_WS
+    o_out = o_res + N_RESULTS
+    if o_out + no > backup.shape[0]:
+        return ST_NEWTON  # (cannot happen with the core's backup size)
+    for k in range(N_INPUTS):
+        backup[k] = inputs[k]
+    for k in range(N_STATE):
+        backup[o_y + k] = y[k]
+    for a in range(jac.shape[0]):
+        for b in range(jac.shape[1]):
+            backup[o_jac + a * jac.shape[1] + b] = jac[a, b]
+    for k in range(N_WS):
+        backup[o_ws + k] = ws[k]
+    for k in range(N_RESULTS):
+        backup[o_res + k] = results[k]
+    for k in range(no):
+        backup[o_out + k] = out[k]
+    if params[P_INPUTS_AT] != 0.0:
+        for k in range(nj):
+            inputs[k] = inputs[nj + k]
+            inputs[nj + k] = journal[k]
+        for k in range(nh):
+            inputs[2 * nj + k] = inputs[2 * nj + nh + k]
+            inputs[2 * nj + nh + k] = housing[k]
+    else:
+        for k in range(nj):
+            inputs[k] = journal[k]
+            inputs[nj + k] = journal[k]
+        for k in range(nh):
+            inputs[2 * nj + k] = housing[k]
+            inputs[2 * nj + nh + k] = housing[k]
+    st = step_kernel(model, params, coef_i, coef_o, inputs, big_h, y, active, jac, ws, scratch,
+                     iscratch, results, True, gather, out)
+    if st != ST_OK:
+        for k in range(N_INPUTS):
+            inputs[k] = backup[k]
+        for k in range(N_STATE):
+            y[k] = backup[o_y + k]
+        for a in range(jac.shape[0]):
+            for b in range(jac.shape[1]):
+                jac[a, b] = backup[o_jac + a * jac.shape[1] + b]
+        for k in range(N_WS):
+            ws[k] = backup[o_ws + k]
+        for k in range(N_RESULTS):
+            results[k] = backup[o_res + k]
+        for k in range(no):
+            out[k] = backup[o_out + k]
+    return st
 
 
 @nb.njit(cache=True)

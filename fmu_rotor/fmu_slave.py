@@ -99,6 +99,11 @@ class FlexibleRotor(_Base):
             unbalance_scale=scale, profile=profile)
         self.core = core
         self._core_key = key
+        self._step_packed = core.step_packed
+        self._out_buf = self._np.zeros(core.n_outputs)
+        if core.n_outputs != self._out1 - self._out0:
+            raise FmuError(f"rotor core has {core.n_outputs} outputs, the FMU declares "
+                           f"{self._out1 - self._out0}")
         self._input_speed = source == "input"
         self._vr_omega_in = self.refs["omega_in"]
 
@@ -130,14 +135,14 @@ class FlexibleRotor(_Base):
             step_size = hp
         else:
             self._h_prev = step_size
-        n = self._n_st
         vals = self.values
-        # one copy of the 12 inputs per station; F copied contiguous, the reshapes copy anyway
-        b = self._np.array(vals[self._in0:self._in1]).reshape(n, self._nin)
+        # the 12 inputs per station, packed in STATION_INPUTS order, as the core takes them
         omega_in = vals[self._vr_omega_in] if self._input_speed else None
-        self.core.step(current_time, step_size, b[:, 0:2].copy(), b[:, 2:6].reshape(n, 2, 2),
-                       b[:, 6:10].reshape(n, 2, 2), omega_in, drift=b[:, 10:12].copy())
-        self._write_outputs()
+        out = self._out_buf
+        self._step_packed(current_time, step_size, self._np.array(vals[self._in0:self._in1]),
+                          omega_in, out)
+        # (the core checked the new state: outputs are finite)
+        vals[self._out0:self._out1] = out.tolist()
 
     # ------------------------------------------------------------------ FMU state
     def fmu_get_hidden_state(self):

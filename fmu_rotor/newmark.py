@@ -176,6 +176,52 @@ def newmark_step(q, v, F0, dFdx, dFdv, M, K, G, Ainv, AinvU, W, st, P_unb, me, b
     return 0
 
 
+#: per-station layout of the packed bearing inputs (fmu_rotor.fmu_interface.STATION_INPUTS):
+#: F (2), dF/dx (2 x 2, row-major), dF/dv (2 x 2), drift (2)
+N_STATION_INPUTS = 12
+
+
+@njit(cache=True)
+def newmark_step_packed(q, v, inputs, F0, dFdx, dFdv, M, K, G, Ainv, AinvU, W, st, P_unb, me,
+                        beta, fg, h, phi0, w0, phi1, w1, alpha, om_ref, work, T_probe, out):
+    """:func:`newmark_step` from the packed inputs (n_st x N_STATION_INPUTS, flat), with the
+    drift folded in as the trapezoidal rule needs it (F0 = F + drift / 2, rotor_core.step);
+    F0, dFdx, dFdv are work arrays.  On success ``out`` gets the outputs: per station x, y,
+    vx, vy, then omega, phi, then probe x, y (T_probe q).  Returns newmark_step's status."""
+    nst = F0.shape[0]
+    for s in range(nst):
+        b = s * N_STATION_INPUTS
+        F0[s, 0] = inputs[b] + 0.5 * inputs[b + 10]
+        F0[s, 1] = inputs[b + 1] + 0.5 * inputs[b + 11]
+        for i in range(2):
+            for j in range(2):
+                dFdx[s, i, j] = inputs[b + 2 + 2 * i + j]
+                dFdv[s, i, j] = inputs[b + 6 + 2 * i + j]
+        if not (np.isfinite(inputs[b + 10]) and np.isfinite(inputs[b + 11])):
+            return 1
+    status = newmark_step(q, v, F0, dFdx, dFdv, M, K, G, Ainv, AinvU, W, st, P_unb, me, beta,
+                          fg, h, phi0, w0, phi1, w1, alpha, om_ref, work)
+    if status != 0:
+        return status
+    k = 0
+    for s in range(nst):
+        out[k] = q[st[2 * s]]
+        out[k + 1] = q[st[2 * s + 1]]
+        out[k + 2] = v[st[2 * s]]
+        out[k + 3] = v[st[2 * s + 1]]
+        k += 4
+    out[k] = w1
+    out[k + 1] = phi1
+    k += 2
+    n = q.shape[0]
+    for r in range(T_probe.shape[0]):
+        acc = 0.0
+        for j in range(n):
+            acc += T_probe[r, j] * q[j]
+        out[k + r] = acc
+    return 0
+
+
 def factorize(M, C, G, K, h, omega_ref, st):
     """Cached pieces for the step: A^-1, A^-1 U, W = U^T A^-1 U (see module doc)."""
     A = 4.0 / (h * h) * M + 2.0 / h * (C + omega_ref * G) + K

@@ -11,7 +11,7 @@ import numpy as np
 
 from .assembly import assemble, reduce_massless
 from .craig_bampton import craig_bampton
-from .newmark import factorize, newmark_step
+from .newmark import N_STATION_INPUTS, factorize, newmark_step_packed
 from .rotor_file import RotorDefinition
 from .speed import RunUpProfile
 
@@ -157,6 +157,9 @@ class RotorCore:
             rows += [T[4 * p.node, :], T[4 * p.node + 1, :]]
         self._Tprobe = np.array(rows, dtype=float).reshape(-1, n)
         self._work = np.zeros((3, n))
+        nst = len(self.station_names)
+        self._bearing_work = (np.zeros((nst, 2)), np.zeros((nst, 2, 2)), np.zeros((nst, 2, 2)))
+        self._out = np.zeros(4 * nst + 2 + self._Tprobe.shape[0])
         self._cache_key = None
         self._cache = None
         self.reset()
@@ -269,12 +272,6 @@ class RotorCore:
         None = 0]: the force at the step end is taken as F + drift + dF_dx dx + dF_dv dv, dx
         and dv the station motion over the step (linear-implicit coupling; a floating ring
         bearing's linearization and drift carry its ring's dynamics over the step)."""
-        t = float(t)
-        h = float(h)
-        if not (h > 0.0 and math.isfinite(h)):
-            raise ValueError(f"step size h must be finite and > 0 s, got {h}")
-        if abs(t - self.time) > 1e-9 * max(1.0, abs(t)) + 1e-15:
-            raise ValueError(f"step starts at t = {t} s but the rotor is at time {self.time} s")
         nst = self.n_stations
         F = np.asarray(F, dtype=np.float64)
         dF_dx = np.asarray(dF_dx, dtype=np.float64)
@@ -282,12 +279,38 @@ class RotorCore:
         if F.shape != (nst, 2) or dF_dx.shape != (nst, 2, 2) or dF_dv.shape != (nst, 2, 2):
             raise ValueError(f"expected F ({nst}, 2), dF_dx and dF_dv ({nst}, 2, 2); got "
                              f"{F.shape}, {dF_dx.shape}, {dF_dv.shape}")
+        b = np.zeros((nst, N_STATION_INPUTS))
+        b[:, 0:2] = F
+        b[:, 2:6] = dF_dx.reshape(nst, 4)
+        b[:, 6:10] = dF_dv.reshape(nst, 4)
         if drift is not None:
             drift = np.asarray(drift, dtype=np.float64)
             if drift.shape != (nst, 2):
                 raise ValueError(f"expected drift ({nst}, 2), got {drift.shape}")
-            # the trapezoidal step uses F(t0) + F(t1) = 2 F + drift + ...: fold it into F
-            F = F + 0.5 * drift
+            b[:, 10:12] = drift
+        self.step_packed(t, h, b.reshape(-1), omega_in)
+
+    @property
+    def n_outputs(self) -> int:
+        """Length of the output vector of :meth:`step_packed`: 4 per station, omega, phi,
+        2 per probe."""
+        return 4 * self.n_stations + 2 + self._Tprobe.shape[0]
+
+    def step_packed(self, t, h, inputs, omega_in=None, out=None):
+        """:meth:`step` from the packed bearing inputs: a contiguous float64 vector of
+        n_stations x 12 values in fmu_rotor.fmu_interface.STATION_INPUTS order (F, dF/dx,
+        dF/dv, drift per station), as the FMU receives them.  ``out`` (optional, length
+        :attr:`n_outputs`) receives the station motion x, y, vx, vy per station, omega, phi and
+        the probe x, y after the step.  Raises ValueError and keeps the state on failure."""
+        t = float(t)
+        h = float(h)
+        if not (h > 0.0 and math.isfinite(h)):
+            raise ValueError(f"step size h must be finite and > 0 s, got {h}")
+        if abs(t - self.time) > 1e-9 * max(1.0, abs(t)) + 1e-15:
+            raise ValueError(f"step starts at t = {t} s but the rotor is at time {self.time} s")
+        if inputs.shape != (self.n_stations * N_STATION_INPUTS,):
+            raise ValueError(f"expected {self.n_stations * N_STATION_INPUTS} packed bearing inputs, "
+                             f"got shape {inputs.shape}")
         w0 = self.omega
         phi0 = self.phi
         if self.speed_source == "profile":
@@ -306,10 +329,13 @@ class RotorCore:
             phi1 = phi0 + 0.5 * h * (w0 + w1)
         alpha = (w1 - w0) / h
         (Ainv, AinvU, W), om_ref = self._factors(h, w1)
-        status = newmark_step(self.q, self.v, np.ascontiguousarray(F), np.ascontiguousarray(dF_dx),
-                              np.ascontiguousarray(dF_dv), self._M, self._K, self._G, Ainv, AinvU, W,
-                              self._st, self._P, self._me, self._beta, self._fg, h, phi0, w0, phi1, w1,
-                              alpha, om_ref, self._work)
+        if out is None:
+            out = self._out
+        F0, dFdx, dFdv = self._bearing_work
+        status = newmark_step_packed(self.q, self.v, inputs, F0, dFdx, dFdv, self._M, self._K,
+                                     self._G, Ainv, AinvU, W, self._st, self._P, self._me,
+                                     self._beta, self._fg, h, phi0, w0, phi1, w1, alpha, om_ref,
+                                     self._work, self._Tprobe, out)
         if status != 0:
             raise ValueError(f"rotor step at t = {t} s failed: {_STATUS.get(status, status)}")
         self.time = t + h

@@ -249,6 +249,46 @@ def test_step_linearization_tends_to_the_ring_held_one_as_H_vanishes():
     assert abs(out[("step", 1e-9)][1]) < 0.05 * abs(out[("step", 1e-5)][1])
 
 
+@pytest.mark.parametrize("model", ["finite", "short"])
+def test_rigid_mount_step_linearization_matches_the_generic_one(model):
+    """The rigid-mount fast path of ring_dynamics.step_linearization (12 single-film
+    evaluations, the inner film's gap perturbation serving journal and ring) against the generic
+    forward differences of the whole right-hand side (20 film evaluations): same Z, drift and
+    ring Jacobian within the finite-difference error (measured 3e-5 to 1.5e-4 of the largest
+    entry, finite film)."""
+    import fmu_bearing.ring_dynamics as rd
+
+    core, _j, _t = _whirl_state("step")
+    if model == "short":
+        core = FloatingRingBearingCore({"linearization": "step", "inputs_at": "step_end",
+                                        "film_model": "short"})
+        r, wo = 2.5e-6, 0.45 * W
+        jn = lambda t: np.array([r * math.cos(wo * t), r * math.sin(wo * t),  # noqa: E731
+                                 -wo * r * math.sin(wo * t), wo * r * math.cos(wo * t), W])
+        core.reset(0.0, jn(0.0))
+        run(core, lambda t: jn(t + 1e-5), 3e-3, 1e-5)
+    pk = core.params
+    args = (pk[0:rd.N_PARAM], pk[rd.OFF_GI:rd.OFF_GO], pk[rd.OFF_GO:rd.OFF_SCALE], core.model,
+            core._coef_i, pk[rd.OFF_SLICE], pk[rd.OFF_SLICE + 1], pk[rd.OFF_SLICE + 2],
+            core._coef_o, pk[rd.OFF_SLICE + 3], pk[rd.OFF_SLICE + 4], pk[rd.OFF_SLICE + 5],
+            core.inputs[0:5], core.inputs[5:10], core.inputs[10:14], core.inputs[14:18], 1e-5,
+            core.y.copy(), pk[rd.OFF_SCALE:rd.OFF_SLICE], core.active)
+    got = {}
+    for generic in (False, True):
+        lin, drift, jac, ws = np.zeros(8), np.zeros(2), np.zeros((5, 5)), np.zeros(4)
+        st = rd.step_linearization(*args, lin, drift, jac, ws, np.zeros(rd.SCRATCH_SIZE),
+                                   np.zeros(16, dtype=np.int64), generic)
+        assert st == 0 and ws[0] == 2.0
+        got[generic] = (lin, drift, jac)
+    for a, b in zip(got[False], got[True]):
+        assert np.all(np.isfinite(a))
+        np.testing.assert_allclose(a, b, rtol=1e-3, atol=1e-3 * np.abs(b).max())
+    # and the kernel's own outputs are the fast path's
+    lin_out = [core.output(f"journal.{n}") for n in ("dFx_dx", "dFx_dy", "dFy_dx", "dFy_dy",
+                                                      "dFx_dvx", "dFx_dvy", "dFy_dvx", "dFy_dvy")]
+    np.testing.assert_allclose(lin_out, got[False][0], rtol=1e-9, atol=0)
+
+
 def test_elastic_mount_and_gravity_equilibrium():
     p = {"mount.elastic": True, "mount.kx": 2e7, "mount.ky": 2e7, "mount.m": 0.01,
          "gravity": 9.81}
