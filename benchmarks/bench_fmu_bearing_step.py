@@ -149,42 +149,42 @@ class DirectSubject:
 
 
 class CoreSubject:
-    """FloatingRingBearingCore.step_packed; with ``kernel_only`` the numba kernel call is timed
-    inside step_packed, which gives the share of the core's Python bookkeeping."""
+    """FloatingRingBearingCore.step_packed; with ``kernel_only`` the numba kernel
+    (ring_dynamics.advance_kernel, what step_packed calls) is called and timed alone, which gives
+    the share of the core's Python bookkeeping."""
 
     def __init__(self, kernel_only=False):
-        from fmu_bearing.bearing_core import FloatingRingBearingCore
+        from fmu_bearing import ring_dynamics as rd
+        from fmu_bearing.bearing_core import GATHER, FloatingRingBearingCore
 
         self.core = core = FloatingRingBearingCore()
         u0 = orbit(1)[0]
         core.reset(0.0, u0[:5], u0[5:])
         self.j, self.h = np.zeros(5), np.zeros(4)
         self.times = []
-        self._record = False
-        if kernel_only:
-            kernel = core._kernel
-            perf = time.perf_counter
-
-            def timed(*args):
-                t0 = perf()
-                r = kernel(*args)
-                t1 = perf()
-                if self._record:
-                    self.times.append(t1 - t0)
-                return r
-
-            core._kernel = timed
         self.kernel_only = kernel_only
+        c = core
+        self._kernel = rd.advance_kernel
+        self._args = (c.model, c.params, c._coef_i, c._coef_o, c.inputs, self.j, self.h, H, c.y,
+                      c.active, c.jac, c.ws, c._scratch, c._iscratch, c._results, GATHER,
+                      c._outputs, c._backup)
 
     def step(self, k, row, record):
         self.j[:] = row[:5]
         self.h[:] = row[5:]
-        self._record = record
         perf = time.perf_counter
-        t0 = perf()
-        self.core.step_packed(k * H, H, self.j, self.h)
-        t1 = perf()
-        if record and not self.kernel_only:
+        if self.kernel_only:
+            t0 = perf()
+            st = self._kernel(*self._args)
+            t1 = perf()
+            self.core.time = (k + 1) * H
+            if st != 0:
+                raise RuntimeError(f"bearing kernel status {st}")
+        else:
+            t0 = perf()
+            self.core.step_packed(k * H, H, self.j, self.h)
+            t1 = perf()
+        if record:
             self.times.append(t1 - t0)
 
 
@@ -251,7 +251,7 @@ def main(argv=None):
           f"{g_all:6.1f} us ({g_all / f_all:.2f} x the above)")
     print(f"  slave called directly (no C++/ctypes)      : {d_all:6.1f} us "
           f"(set_real {d_set:.1f}, do_step {d_step:.1f}, get_real {d_get:.1f})")
-    print(f"  bare core step_packed                      : {core:6.1f} us (numba step_kernel call {kernel:.1f} us)")
+    print(f"  bare core step_packed                      : {core:6.1f} us (numba advance_kernel call {kernel:.1f} us)")
     if "trivial" in subjects:
         t = subjects["trivial"]
         print(f"  trivial pythonfmu FMU round trip           : {_median_us([a + b + c for a, b, c in zip(*t.times)]):6.1f} us "

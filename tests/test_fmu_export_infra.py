@@ -452,3 +452,48 @@ def test_build_cli(tmp_path, capsys):
     bad.write_text("[shaft]\nnodez = [0.0, 0.1]\n")
     assert main(["build", "--only", "rotor", "--rotor", str(bad), "--out", str(out)]) == 2
     assert main(["build", "--only", "bearing", "--rotor", str(bad), "--out", str(out)]) == 2
+
+
+def test_value_access_fast_paths_keep_the_checks():
+    """FmuSlaveBase.set_real / get_real cache the value references a master passes each step
+    (a contiguous block of Real inputs is one slice assignment, any Real list one getter); the
+    results and the finite-value and type checks are those of the per-value path."""
+    from orchestrator.fmu_export.slave_support import FmuSlaveBase
+
+    class Slave(FmuSlaveBase):
+        def fmu_declare(self):
+            V = Variable
+            return [V("p", "parameter", "fixed", "Real", "m", 1.0, "a parameter"),
+                    V("u1", "input", "continuous", "Real", "m", 0.0, "input 1"),
+                    V("u2", "input", "continuous", "Real", "m", 0.0, "input 2"),
+                    V("u3", "input", "continuous", "Real", "m", 0.0, "input 3"),
+                    V("flag", "output", "discrete", "Boolean", None, False, "a flag"),
+                    V("y1", "output", "continuous", "Real", "m", 0.0, "output 1"),
+                    V("y2", "output", "continuous", "Real", "m", 0.0, "output 2")]
+
+        def fmu_step(self, t, h):
+            pass
+
+    s = Slave(instance_name="fast")
+    s.fmu_initialized = True
+    r = s.refs
+    block = [r["u1"], r["u2"], r["u3"]]
+    for k in range(3):  # first call fills the cache, later calls take the fast path
+        s.set_real(block, [1.0 + k, 2.0, 3.0])
+        assert s.get_real(block) == [1.0 + k, 2.0, 3.0]
+        assert s.fmu_error is None
+    s.set_real(block, [1e308, 1e308, 1.0])          # finite values whose sum overflows
+    assert s.get_real(block) == [1e308, 1e308, 1.0] and s.fmu_error is None
+    s.set_real(block, [4.0, float("nan"), 6.0])     # a NaN in the block: rejected and named
+    assert s.fmu_error is not None and "u2" in s.fmu_error
+    assert s.get_real(block)[1] == 1e308             # the NaN was not stored
+    s.fmu_error = None
+    s.set_real([r["p"]], [2.0])                      # fixed parameter after init: refused
+    assert s.fmu_error is not None and s.value("p") == 1.0
+    s.fmu_error = None
+    s.values[r["y1"]], s.values[r["y2"]] = 7.0, 8.0
+    picks = [r["y2"], r["u1"], r["y1"]]              # not contiguous: a getter
+    for _ in range(2):
+        assert s.get_real(picks) == [8.0, 4.0, 7.0]
+    assert s.get_real([r["flag"], r["y1"]]) == [0.0, 7.0]   # a Boolean reads 0.0 in getReal
+    assert s.get_real([r["y1"]]) == [7.0]

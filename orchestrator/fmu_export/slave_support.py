@@ -29,6 +29,7 @@ import importlib
 import importlib.util
 import json
 import math
+import operator
 import os
 import pickle
 import shutil
@@ -403,11 +404,19 @@ class FmuSlaveBase(Fmi2Slave):
         self._real_checks: Dict[int, str] = {}
         self._fixed_refs: set = set()
         self._is_real: List[bool] = []
+        self._real_inputs: set = set()
+        # value references seen in get_real / set_real, by (first vr, n): get_real -> (the vrs
+        # as a list, getter), set_real -> (the vrs, start, stop) of a contiguous block of Real
+        # inputs; None when not applicable (a master passes the same references each step)
+        self._get_ranges: Dict[Any, Any] = {}
+        self._set_ranges: Dict[Any, Any] = {}
         try:
             self.declaration = list(self.fmu_declare())
             self.values = [v.start for v in self.declaration]
             self.refs = register_variables(self, self.declaration, self._make_getter, self._make_setter)
             self._real_checks = {self.refs[v.name]: v.name for v in self.declaration if v.type == "Real"}
+            self._real_inputs = {self.refs[v.name] for v in self.declaration
+                                 if v.type == "Real" and v.causality == "input"}
             self._is_real = [v.type == "Real" for v in self.declaration]
             self._fixed_refs = {
                 self.refs[v.name] for v in self.declaration
@@ -523,10 +532,41 @@ class FmuSlaveBase(Fmi2Slave):
         return None
 
     # --- fast, non-raising value access (pythonfmu's versions raise on type mismatch) --------
+    @staticmethod
+    def _getter_of(vrs, is_real):
+        """(list(vrs), getter) with getter(values) -> the list of the values at ``vrs`` (a
+        slice when they are contiguous), if all of them are Real; else None."""
+        if not all(isinstance(vr, int) and 0 <= vr < len(is_real) and is_real[vr] for vr in vrs):
+            return None
+        a, n = vrs[0], len(vrs)
+        if list(vrs) == list(range(a, a + n)):
+            return list(vrs), lambda v, a=a, b=a + n: v[a:b]
+        if n == 1:
+            return list(vrs), lambda v, a=a: [v[a]]
+        pick = operator.itemgetter(*vrs)
+        return list(vrs), lambda v: list(pick(v))
+
+    @staticmethod
+    def _range_of(vrs, allowed):
+        """(list(vrs), start, stop) if ``vrs`` is start, start + 1, ..., stop - 1 and all of them
+        are in ``allowed``, else None."""
+        a = vrs[0]
+        if isinstance(a, int) and list(vrs) == list(range(a, a + len(vrs))) \
+                and all(vr in allowed for vr in vrs):
+            return list(vrs), a, a + len(vrs)
+        return None
+
     def get_real(self, vrs):
         values = self.values
         is_real = self._is_real
         try:
+            if vrs:  # a master reading the same value references each step: one getter
+                key = (vrs[0], len(vrs))
+                r = self._get_ranges.get(key, False)
+                if r is False:
+                    r = self._get_ranges[key] = self._getter_of(vrs, is_real)
+                if r is not None and vrs == r[0]:
+                    return r[1](values)
             return [values[vr] if is_real[vr] else 0.0 for vr in vrs]
         except BaseException as exc:
             self.fmu_fail("getReal: " + _describe(exc))
@@ -567,6 +607,14 @@ class FmuSlaveBase(Fmi2Slave):
     def set_real(self, vrs, values):
         # hot path: inlined finite check for Real inputs
         try:
+            if vrs:  # a block of Real inputs, all finite (a NaN or inf makes the sum non-finite)
+                key = (vrs[0], len(vrs))
+                r = self._set_ranges.get(key, False)
+                if r is False:
+                    r = self._set_ranges[key] = self._range_of(vrs, self._real_inputs)
+                if r is not None and vrs == r[0] and math.isfinite(sum(values)):
+                    self.values[r[1]:r[2]] = values
+                    return
             checks = self._real_checks
             store = self.values
             fixed = self._fixed_refs if self.fmu_initialized else ()
