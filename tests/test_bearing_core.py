@@ -276,8 +276,9 @@ def test_rigid_mount_step_linearization_matches_the_generic_one(model):
     got = {}
     for generic in (False, True):
         lin, drift, jac, ws = np.zeros(8), np.zeros(2), np.zeros((5, 5)), np.zeros(4)
+        base = np.zeros(rd.N_RES)
         st = rd.step_linearization(*args, lin, drift, jac, ws, np.zeros(rd.SCRATCH_SIZE),
-                                   np.zeros(16, dtype=np.int64), generic)
+                                   np.zeros(16, dtype=np.int64), base, base, False, generic)
         assert st == 0 and ws[0] == 2.0
         got[generic] = (lin, drift, jac)
     for a, b in zip(got[False], got[True]):
