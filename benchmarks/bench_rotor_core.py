@@ -1,12 +1,13 @@
-"""Time one RotorCore.step at h = 10 us for the default 20-element turbocharger rotor.
+"""Time one RotorCore step at h = 10 us for the default 20-element turbocharger rotor.
 
 Usage:  python benchmarks/bench_rotor_core.py [--steps N]
 
 Prints the median (and 90th percentile) wall time of one step, full FE model vs
 Craig-Bampton models, during the file's run-up (refactorizations on speed change
 included in the mean), with a linearized isotropic film supplied at every step as the FMU
-does, and separately the time of reading the outputs.  The FMI round trip of the
-FMU (~17 us, see docs/rotor_model.md) is not part of this number.
+does: ``RotorCore.step`` (arrays per station) with, separately, the time of reading the
+outputs, and ``RotorCore.step_packed`` (the packed inputs the FMU passes; outputs included).
+The FMI round trip of the FMU (see docs/rotor_model.md) is not part of these numbers.
 """
 from __future__ import annotations
 
@@ -47,9 +48,22 @@ def bench(definition, n_modes, steps, h=1e-5):
         t3 = perf()
         t_out.append(t1 - t0)
         t_step.append(t3 - t2)
+    # the FMU's path: packed inputs (F, dF/dx, dF/dv, drift per station), outputs written
+    b = np.zeros((2, 12))
+    b[:, 2] = b[:, 5] = -k
+    b[:, 6] = b[:, 9] = -c
+    packed = b.reshape(-1)
+    out = np.zeros(core.n_outputs)
+    t_packed = []
+    for _ in range(steps):
+        packed[0::12] = -k * out[0:8:4] - c * out[2:8:4]
+        packed[1::12] = -k * out[1:8:4] - c * out[3:8:4]
+        t0 = perf()
+        core.step_packed(core.time, h, packed, None, out)
+        t_packed.append(perf() - t0)
     q90 = sorted(t_step)[int(0.9 * len(t_step))]
     return (core.ndof, statistics.median(t_step) * 1e6, statistics.fmean(t_step) * 1e6, q90 * 1e6,
-            statistics.median(t_out) * 1e6)
+            statistics.median(t_out) * 1e6, statistics.median(t_packed) * 1e6)
 
 
 def main():
@@ -58,11 +72,13 @@ def main():
     args = ap.parse_args()
     d = load_rotor_file(DEFAULT_ROTOR_FILE)
     print(f"default rotor: {d.shaft.n_elements} elements, h = 10 us, {args.steps} steps during a run-up")
-    print(f"{'model':>22} {'DOF':>4} {'step median':>12} {'mean':>9} {'p90':>9} {'outputs':>9}")
+    print(f"{'model':>22} {'DOF':>4} {'step median':>12} {'mean':>9} {'p90':>9} {'outputs':>9}"
+          f" {'step_packed':>12}")
     for nm in (None, 8, 12, 16):
-        ndof, med, mean, p90, out = bench(d, nm, args.steps)
+        ndof, med, mean, p90, out, packed = bench(d, nm, args.steps)
         name = "full FE" if nm is None else f"Craig-Bampton {nm} modes"
-        print(f"{name:>22} {ndof:4d} {med:9.2f} us {mean:6.2f} us {p90:6.2f} us {out:6.2f} us")
+        print(f"{name:>22} {ndof:4d} {med:9.2f} us {mean:6.2f} us {p90:6.2f} us {out:6.2f} us"
+              f" {packed:9.2f} us")
 
 
 if __name__ == "__main__":
