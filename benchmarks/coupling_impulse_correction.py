@@ -13,8 +13,10 @@ orbit RMS difference to the same loop at H = 1.25 us (c = 0), over the orbit RMS
 
     python benchmarks/coupling_impulse_correction.py [--hz 1500] [--steps 2e-5,1e-5]
 
-Measured 2026-12-13 (1500 Hz): H = 20 us: 1.687 % (c = 0), 1.307 % (c = 1), 1.007 % (c = 2);
-H = 10 us: 0.427 %, 0.307 %, 0.249 %.
+Measured 2026-12-13. Laval FRB at 1500 Hz: H = 20 us: 1.687 % (c = 0), 1.307 % (c = 1),
+1.007 % (c = 2); H = 10 us: 0.427 %, 0.307 %, 0.249 %. Default turbocharger at 20 000 rad/s
+(--turbocharger --hz 3183.1): H = 20 us: 2.797 %, 3.139 %, 3.820 %; H = 10 us: 0.706 %,
+1.010 %, 1.386 %: worse there, so the correction is not in the master.
 """
 from __future__ import annotations
 
@@ -30,7 +32,7 @@ sys.path.insert(0, str(ROOT))
 
 from fmu_bearing.bearing_core import OUTPUT_NAMES, FloatingRingBearingCore  # noqa: E402
 from fmu_rotor.rotor_core import RotorCore  # noqa: E402
-from fmu_rotor.rotor_file import load_rotor_file  # noqa: E402
+from fmu_rotor.rotor_file import DEFAULT_ROTOR_FILE, load_rotor_file  # noqa: E402
 from fmu_rotor.speed import RunUpProfile  # noqa: E402
 from orchestrator.system_file import LINEARIZATION, load_system_file  # noqa: E402
 
@@ -38,11 +40,16 @@ COUPLING = ["journal.Fx", "journal.Fy"] + [bv for bv, _ in LINEARIZATION]
 IDX = [OUTPUT_NAMES.index(n) for n in COUPLING]
 
 
-def build(hz):
-    d = load_system_file(ROOT / "examples" / "laval_rotor_frb.toml")
+def build(hz, turbocharger=False):
     w = 2 * math.pi * hz
-    rotor = RotorCore(load_rotor_file(ROOT / "examples" / "laval_rotor.toml"),
-                      profile=RunUpProfile(w, w, 0.0, 0.0))
+    if turbocharger:   # examples/default_turbocharger.toml: default rotor, 12 modes
+        d = load_system_file(ROOT / "examples" / "default_turbocharger.toml")
+        rotor = RotorCore(load_rotor_file(DEFAULT_ROTOR_FILE), n_modes=12,
+                          profile=RunUpProfile(w, w, 0.0, 0.0))
+    else:
+        d = load_system_file(ROOT / "examples" / "laval_rotor_frb.toml")
+        rotor = RotorCore(load_rotor_file(ROOT / "examples" / "laval_rotor.toml"),
+                          profile=RunUpProfile(w, w, 0.0, 0.0))
     bearings = {}
     for c in d.components.values():
         if c.station:
@@ -82,11 +89,14 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--hz", type=float, default=1500.0)
     ap.add_argument("--steps", default="2e-5,1e-5")
+    ap.add_argument("--turbocharger", action="store_true",
+                    help="examples/default_turbocharger.toml instead (try --hz 3183.1)")
     args = ap.parse_args(argv)
-    rotor, bearings = build(args.hz)
+    rotor, bearings = build(args.hz, args.turbocharger)
     ref = run(rotor, bearings, 1.25e-6, 0)
     norm = np.sqrt(np.mean(ref ** 2))
-    print(f"Laval FRB at {args.hz:g} Hz, 20 ms from rest, error vs H = 1.25 us (c = 0)")
+    what = "default turbocharger" if args.turbocharger else "Laval FRB"
+    print(f"{what} at {args.hz:g} Hz, 20 ms from rest, error vs H = 1.25 us (c = 0)")
     for h in (float(x) for x in args.steps.split(",")):
         errs = [np.sqrt(np.mean((run(rotor, bearings, h, c) - ref) ** 2)) / norm for c in (0, 1, 2)]
         print(f"  H = {h * 1e6:g} us: c = 0 {100 * errs[0]:.3f} %, c = 1 {100 * errs[1]:.3f} %, "
