@@ -55,51 +55,47 @@ NEWTON_TOL = 1e-7
 
 
 @nb.njit(cache=True)
-def _hermite(mode, a0, a1, big_h, tau, k):
-    """Position, velocity and acceleration of channel pair (x = a[k], v = a[k+2])."""
-    x0 = a0[k]
-    v0 = a0[k + 2]
-    if mode == 0 or big_h <= 0.0:
-        return x0 + v0 * tau, v0, 0.0
-    x1 = a1[k]
-    v1 = a1[k + 2]
+def boundary_motion(p, j0, j1, h0, h1, big_h, tau, jm, hm):
+    """Journal (x, y, vx, vy, omega) into jm and housing (x, y, vx, vy, ax, ay) into hm.
+
+    Channel pairs (x = a[k], v = a[k + 2]): with ``inputs_at = step_end`` the cubic Hermite
+    through (x0, v0) at the step start and (x1, v1) at its end, at s = tau / H (its basis is
+    the same for all channels); with ``step_start`` x0 + v0 tau, v0, no acceleration."""
+    if int(p[P_INPUTS_AT]) == 0 or big_h <= 0.0:
+        for k in range(2):
+            jm[k] = j0[k] + j0[k + 2] * tau
+            jm[k + 2] = j0[k + 2]
+            hm[k] = h0[k] + h0[k + 2] * tau
+            hm[k + 2] = h0[k + 2]
+            hm[k + 4] = 0.0
+        jm[4] = j0[4]
+        return
     s = tau / big_h
     s2 = s * s
     s3 = s2 * s
-    h00 = 2 * s3 - 3 * s2 + 1
-    h10 = s3 - 2 * s2 + s
-    h01 = -2 * s3 + 3 * s2
-    h11 = s3 - s2
-    x = h00 * x0 + h10 * big_h * v0 + h01 * x1 + h11 * big_h * v1
-    d00 = (6 * s2 - 6 * s) / big_h
+    ih = 1.0 / big_h
+    # position, velocity and acceleration weights of x0, H v0, x1, H v1
+    p00 = 2 * s3 - 3 * s2 + 1
+    p10 = s3 - 2 * s2 + s
+    p01 = -2 * s3 + 3 * s2
+    p11 = s3 - s2
+    d00 = (6 * s2 - 6 * s) * ih
     d10 = 3 * s2 - 4 * s + 1
-    d01 = (-6 * s2 + 6 * s) / big_h
+    d01 = (-6 * s2 + 6 * s) * ih
     d11 = 3 * s2 - 2 * s
-    v = d00 * x0 + d10 * v0 + d01 * x1 + d11 * v1
-    dd00 = (12 * s - 6) / (big_h * big_h)
-    dd10 = (6 * s - 4) / big_h
-    dd01 = (-12 * s + 6) / (big_h * big_h)
-    dd11 = (6 * s - 2) / big_h
-    acc = dd00 * x0 + dd10 * v0 + dd01 * x1 + dd11 * v1
-    return x, v, acc
-
-
-@nb.njit(cache=True)
-def boundary_motion(p, j0, j1, h0, h1, big_h, tau, jm, hm):
-    """Journal (x, y, vx, vy, omega) into jm and housing (x, y, vx, vy, ax, ay) into hm."""
-    mode = int(p[P_INPUTS_AT])
+    a00 = (12 * s - 6) * ih * ih
+    a10 = (6 * s - 4) * ih
+    a01 = (-12 * s + 6) * ih * ih
+    a11 = (6 * s - 2) * ih
     for k in range(2):
-        x, v, a = _hermite(mode, j0, j1, big_h, tau, k)
-        jm[k] = x
-        jm[k + 2] = v
-        x, v, a = _hermite(mode, h0, h1, big_h, tau, k)
-        hm[k] = x
-        hm[k + 2] = v
-        hm[k + 4] = a
-    if mode == 0 or big_h <= 0.0:
-        jm[4] = j0[4]
-    else:
-        jm[4] = j0[4] + (j1[4] - j0[4]) * tau / big_h
+        x0, v0, x1, v1 = j0[k], j0[k + 2], j1[k], j1[k + 2]
+        jm[k] = p00 * x0 + p10 * big_h * v0 + p01 * x1 + p11 * big_h * v1
+        jm[k + 2] = d00 * x0 + d10 * v0 + d01 * x1 + d11 * v1
+        x0, v0, x1, v1 = h0[k], h0[k + 2], h1[k], h1[k + 2]
+        hm[k] = p00 * x0 + p10 * big_h * v0 + p01 * x1 + p11 * big_h * v1
+        hm[k + 2] = d00 * x0 + d10 * v0 + d01 * x1 + d11 * v1
+        hm[k + 4] = a00 * x0 + a10 * v0 + a01 * x1 + a11 * v1
+    jm[4] = j0[4] + (j1[4] - j0[4]) * tau / big_h
 
 
 @nb.njit(cache=True)
