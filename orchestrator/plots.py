@@ -171,7 +171,11 @@ def waterfall(t, signal, speed_hz, *, n_windows: int = 80, title: str = "", plt=
     ax.plot(sp, sp, "--", color="tab:red", lw=0.9, label="1x")
     ax.plot(0.5 * sp, sp, ":", color="tab:orange", lw=1.2, label="0.5x")
     ax.set_xlim(0, fmax)
-    ax.set_ylim(float(speeds.min()), top)
+    lo, hi = float(speeds.min()), float(top)
+    if hi <= lo:  # a run at constant speed: a band around it
+        pad = max(0.05 * abs(hi), 1.0)
+        lo, hi = lo - pad, hi + pad
+    ax.set_ylim(lo, hi)
     ax.set_xlabel("frequency [Hz]")
     ax.set_ylabel("shaft speed [Hz]")
     ax.set_title(title)
