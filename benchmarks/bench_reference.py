@@ -9,6 +9,7 @@ from rest, output every 50 us (the example's default channels).
     python benchmarks/bench_reference.py --stop-time 1       # first second only
     python benchmarks/bench_reference.py --convergence       # co-simulation error vs macro step
     python benchmarks/bench_reference.py --convergence --turbocharger --speeds 1591.55,3183.1
+    python benchmarks/bench_reference.py --baseline-rtols 1e-5,1e-4,1e-3   # + baseline cost vs error
 
 Prints: (1) the baseline benchmarks/monolithic_jeffcott_frb.py (numba + LSODA, rtol 1e-6);
 (2) ``run_reference`` (Radau, rtol = atol = 1e-8, its default, and LSODA at 1e-8); (3)
@@ -83,7 +84,21 @@ def _rss_mb():
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
-def comparison(stop_time, skip_cosim=False, skip_baseline=False, skip_lsoda=False, cosim_steps=(1e-5,)):
+def _baseline_array(t_b, z_b):
+    """The baseline's journal orbits as a structured array in the results' channel names."""
+    import numpy as np
+
+    base = np.empty(t_b.size, dtype=[("time", "f8")] + [(f"rotor.{s}.{c}", "f8") for s in STATIONS
+                                                          for c in "xy"])
+    base["time"] = t_b
+    for k, s in enumerate(STATIONS):  # journal k: states 4 + 4 k (x), 5 + 4 k (y)
+        base[f"rotor.{s}.x"] = z_b[4 + 4 * k]
+        base[f"rotor.{s}.y"] = z_b[5 + 4 * k]
+    return base
+
+
+def comparison(stop_time, skip_cosim=False, skip_baseline=False, skip_lsoda=False, cosim_steps=(1e-5,),
+               baseline_rtols=()):
     from orchestrator.reference import orbit_envelope_error, orbit_rms_error, run_reference
     from orchestrator.results import load_results
 
@@ -135,19 +150,19 @@ def comparison(stop_time, skip_cosim=False, skip_baseline=False, skip_lsoda=Fals
                   f"{100 * orbit_rms_error(ref, lso, STATIONS):.3f} %, envelope "
                   f"{100 * orbit_envelope_error(ref, lso, STATIONS, window=win):.3f} %")
     if not skip_baseline:
-        import numpy as np
-
-        base = np.empty(t_b.size, dtype=[("time", "f8")] + [(f"rotor.{s}.{c}", "f8") for s in STATIONS
-                                                              for c in "xy"])
-        base["time"] = t_b
-        for k, s in enumerate(STATIONS):  # journal k: states 4 + 4 k (x), 5 + 4 k (y)
-            base[f"rotor.{s}.x"] = z_b[4 + 4 * k]
-            base[f"rotor.{s}.y"] = z_b[5 + 4 * k]
+        base = _baseline_array(t_b, z_b)
         ref = load_results(tmp / "ref_Radau")
         win = min(0.25, stop_time / 20)
         print(f"  journal orbit, baseline (rtol 1e-6) vs reference: RMS difference "
               f"{100 * orbit_rms_error(ref, base, STATIONS):.2f} %, envelope "
               f"{100 * orbit_envelope_error(ref, base, STATIONS, window=win):.2f} %")
+        # the baseline's cost against its accuracy: the comparison at equal accuracy
+        for rtol in baseline_rtols:
+            t_r, z_r, wall_r, n_r = mj.run(stop_time=stop_time, end_hz=2000.0, rtol=rtol)
+            b = _baseline_array(t_r, z_r)
+            print(f"  baseline at rtol {rtol:g}: {wall_r:8.1f} s wall ({n_r} f-evaluations); vs reference: "
+                  f"RMS difference {100 * orbit_rms_error(ref, b, STATIONS):.2f} %, envelope "
+                  f"{100 * orbit_envelope_error(ref, b, STATIONS, window=win):.3f} %", flush=True)
     print(f"  peak RSS of this process: {_rss_mb():.0f} MB; results under {tmp}")
 
 
@@ -196,6 +211,9 @@ def main(argv=None):
     ap.add_argument("--convergence", action="store_true")
     ap.add_argument("--cosim-steps", default="1e-5,2e-5",
                     help="comparison: macro steps [s] of the co-simulation runs")
+    ap.add_argument("--baseline-rtols", default="",
+                    help="comparison: also run the baseline at these rtol values (e.g. 1e-5,1e-4,1e-3) "
+                         "and print their cost and error, for a comparison at equal accuracy")
     ap.add_argument("--speeds", default="500,1000", help="--convergence: speeds in Hz")
     ap.add_argument("--steps", default="2e-5,1e-5,5e-6,2.5e-6", help="--convergence: macro steps [s]")
     ap.add_argument("--film-model", default="finite", help="--convergence: finite or short")
@@ -207,7 +225,8 @@ def main(argv=None):
                     [float(s) for s in a.steps.split(",")], a.film_model, a.turbocharger)
     else:
         comparison(a.stop_time or 10.0, a.skip_cosim, a.skip_baseline, a.skip_lsoda,
-                   [float(s) for s in a.cosim_steps.split(",")])
+                   [float(s) for s in a.cosim_steps.split(",")],
+                   [float(s) for s in a.baseline_rtols.split(",") if s.strip()])
 
 
 if __name__ == "__main__":
