@@ -80,6 +80,23 @@ def _load(text):
     return load_system_text(text, name=str(EXAMPLE), base_dir=EXAMPLE.parent)
 
 
+def _with_bearing_parameters(d, values):
+    """The system definition with ``values`` added to every bearing's parameters."""
+    import dataclasses
+
+    comps = {n: (dataclasses.replace(c, parameters=dict(c.parameters, **values)) if c.station else c)
+             for n, c in d.components.items()}
+    return dataclasses.replace(d, components=comps)
+
+
+def _cosim_spec(text):
+    """'H' or 'H:max_substep' [s]."""
+    if ":" in text:
+        h, ms = text.split(":")
+        return float(h), float(ms)
+    return float(text)
+
+
 def _rss_mb():
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
@@ -128,11 +145,15 @@ def comparison(stop_time, skip_cosim=False, skip_baseline=False, skip_lsoda=Fals
         run_system(d, tmp / "warm_cosim", stop_time=1e-4, progress=False)
         ref = load_results(tmp / "ref_Radau")
         win = min(0.25, stop_time / 20)
-        for h in cosim_steps:
+        for spec in cosim_steps:
+            h, ms = spec if isinstance(spec, tuple) else (spec, None)
+            dh = d if ms is None else _with_bearing_parameters(d, {"max_substep": ms})
+            tag = f"{h:g}" if ms is None else f"{h:g}_sub{ms:g}"
             w0 = time.perf_counter()
-            s = run_system(d, tmp / f"cosim_{h:g}", macro_step=h, progress=False)
+            s = run_system(dh, tmp / f"cosim_{tag}", macro_step=h, progress=False)
             wall = time.perf_counter() - w0
-            print(f"  co-simulation run_system (GS, linear-implicit, H = {h * 1e6:g} us): {wall:8.1f} s wall "
+            what = f"H = {h * 1e6:g} us" + ("" if ms is None else f", bearing max_substep = {ms * 1e6:g} us")
+            print(f"  co-simulation run_system (GS, linear-implicit, {what}): {wall:8.1f} s wall "
                   f"({s.status}; {s.steps} steps, {wall / max(1, s.steps) * 1e6:.1f} us/step)", flush=True)
             r = refs["Radau"]
             print(f"    ratio co-simulation / reference (Radau 1e-8): {wall / r.wall_time:.2f}")
@@ -140,7 +161,7 @@ def comparison(stop_time, skip_cosim=False, skip_baseline=False, skip_lsoda=Fals
                 print(f"    ratio co-simulation / reference (LSODA 1e-8): {wall / refs['LSODA'].wall_time:.2f}")
             if not skip_baseline:
                 print(f"    ratio co-simulation / baseline: {wall / base_wall:.2f}")
-            co = load_results(tmp / f"cosim_{h:g}")
+            co = load_results(tmp / f"cosim_{tag}")
             print(f"    journal orbit, co-simulation vs reference: RMS difference "
                   f"{100 * orbit_rms_error(ref, co, STATIONS):.2f} %, envelope ({win:g} s windows) "
                   f"{100 * orbit_envelope_error(ref, co, STATIONS, window=win):.2f} %", flush=True)
@@ -210,7 +231,8 @@ def main(argv=None):
     ap.add_argument("--skip-lsoda", action="store_true", help="only the Radau reference")
     ap.add_argument("--convergence", action="store_true")
     ap.add_argument("--cosim-steps", default="1e-5,2e-5",
-                    help="comparison: macro steps [s] of the co-simulation runs")
+                    help="comparison: macro steps [s] of the co-simulation runs; H:S also sets the "
+                         "bearings' max_substep to S (e.g. 2e-5:2e-5, one ring sub-step per step)")
     ap.add_argument("--baseline-rtols", default="",
                     help="comparison: also run the baseline at these rtol values (e.g. 1e-5,1e-4,1e-3) "
                          "and print their cost and error, for a comparison at equal accuracy")
@@ -225,7 +247,7 @@ def main(argv=None):
                     [float(s) for s in a.steps.split(",")], a.film_model, a.turbocharger)
     else:
         comparison(a.stop_time or 10.0, a.skip_cosim, a.skip_baseline, a.skip_lsoda,
-                   [float(s) for s in a.cosim_steps.split(",")],
+                   [_cosim_spec(s) for s in a.cosim_steps.split(",")],
                    [float(s) for s in a.baseline_rtols.split(",") if s.strip()])
 
 
