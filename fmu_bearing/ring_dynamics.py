@@ -525,7 +525,7 @@ def outputs(p, gi, go, model, ci, dui, dai, emi, co, duo, dao, emo, j0, j1, h0, 
 @nb.njit(cache=True)
 def step_linearization(p, gi, go, model, ci, dui, dai, emi, co, duo, dao, emo, j0, j1, h0, h1,
                        big_h, y, scale, active, lin, drift, jac, ws, scratch, iscratch,
-                       base_i, base_o, have_base=False, generic=False):
+                       base_i, base_o, generic=False):
     """Linearization of the journal force over the next macro step H, with the ring's (and
     mount's) own dynamics in it (``linearization = "step"``, docs/bearing_model.md).
 
@@ -585,7 +585,7 @@ def step_linearization(p, gi, go, model, ci, dui, dai, emi, co, duo, dao, emo, j
     if not generic and p[P_FIXED] == 0.0 and p[P_ELASTIC] == 0.0 and na == 5:
         st = _rigid_mount_derivatives(p, gi, go, model, ci, dui, dai, emi, co, duo, dao, emo,
                                       y, scale, jm, hm, work, res_i, res_o, f0, A, Fz, Fu, rhs,
-                                      big_h, base_i, base_o, have_base)
+                                      big_h, base_i, base_o)
         if st != ST_OK:
             return st
     else:
@@ -605,11 +605,11 @@ def step_linearization(p, gi, go, model, ci, dui, dai, emi, co, duo, dao, emo, j
 @nb.njit(cache=True)
 def _rigid_mount_derivatives(p, gi, go, model, ci, dui, dai, emi, co, duo, dao, emo, y, scale,
                              jm, hm, work, res_i, res_o, f0, A, Fz, Fu, rhs, big_h, base_i,
-                             base_o, have_base):
+                             base_o):
     """A, F_z, F_u, H/2 B (into rhs[:, 1:5]) and f (f0) of a floating ring on a rigid mount
-    from 10 single-film evaluations and the two at the state itself (``base_i``, ``base_o``
-    when ``have_base``, else evaluated here): the inner film depends on journal - ring, so one
-    perturbation of its gap gives both the journal and (negated) the ring derivative.
+    from 10 single-film evaluations beyond the two at the state itself, ``base_i`` and
+    ``base_o`` (the outputs just evaluated there): the inner film depends on journal - ring, so
+    one perturbation of its gap gives both the journal and (negated) the ring derivative.
     States (x_R, y_R, vx_R, vy_R, omega_R); see step_linearization."""
     mr = p[P_MR]
     jr = p[P_JR]
@@ -622,18 +622,8 @@ def _rigid_mount_derivatives(p, gi, go, model, ci, dui, dai, emi, co, duo, dao, 
     oy = ry - hm[1]
     ovx = rvx - hm[2]
     ovy = rvy - hm[3]
-    if have_base:   # the outputs were just evaluated at this state
-        fix, fiy, tbi = base_i[R_FX], base_i[R_FY], base_i[R_TB]
-        fox, foy, tjo = base_o[R_FX], base_o[R_FY], base_o[R_TJ]
-    else:
-        st = film_global(model, ci, dui, dai, emi, gi, ix, iy, ivx, ivy, jm[4], wr, work, res_i)
-        if st != ST_OK:
-            return st
-        fix, fiy, tbi = res_i[R_FX], res_i[R_FY], res_i[R_TB]
-        st = film_global(model, co, duo, dao, emo, go, ox, oy, ovx, ovy, wr, 0.0, work, res_o)
-        if st != ST_OK:
-            return st
-        fox, foy, tjo = res_o[R_FX], res_o[R_FY], res_o[R_TJ]
+    fix, fiy, tbi = base_i[R_FX], base_i[R_FY], base_i[R_TB]
+    fox, foy, tjo = base_o[R_FX], base_o[R_FY], base_o[R_TJ]
     f0[0] = rvx
     f0[1] = rvy
     f0[2] = (-fix + fox) / mr
@@ -841,7 +831,7 @@ def step_kernel(model, params, coef_i, coef_o, inputs, big_h, y, active, jac, ws
         st = step_linearization(p, gi, go, model, coef_i, dui, dai, emi, coef_o, duo, dao, emo,
                                 j0, j1, h0, h1, big_h, y, scale, active, lin,
                                 results[OFF_DRIFT:OFF_DRIFT + 2], jac, ws, scratch, iscratch,
-                                out_i, out_o, True)
+                                out_i, out_o)
         if st != ST_OK:
             return st
     wr = 0.0 if p[P_FIXED] != 0.0 else y[4]

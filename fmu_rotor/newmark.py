@@ -197,8 +197,7 @@ def newmark_step_packed(q, v, inputs, F0, dFdx, dFdv, M, K, G, Ainv, AinvU, W, s
             for j in range(2):
                 dFdx[s, i, j] = inputs[b + 2 + 2 * i + j]
                 dFdv[s, i, j] = inputs[b + 6 + 2 * i + j]
-        if not (np.isfinite(inputs[b + 10]) and np.isfinite(inputs[b + 11])):
-            return 1
+    # (a non-finite drift makes F0 non-finite: newmark_step returns 1 for it)
     status = newmark_step(q, v, F0, dFdx, dFdv, M, K, G, Ainv, AinvU, W, st, P_unb, me, beta,
                           fg, h, phi0, w0, phi1, w1, alpha, om_ref, work)
     if status != 0:

@@ -276,9 +276,10 @@ def test_rigid_mount_step_linearization_matches_the_generic_one(model):
     got = {}
     for generic in (False, True):
         lin, drift, jac, ws = np.zeros(8), np.zeros(2), np.zeros((5, 5)), np.zeros(4)
-        base = np.zeros(rd.N_RES)
+        # the film results at this state: the core's outputs of its last step
+        base_i, base_o = core.film_results()
         st = rd.step_linearization(*args, lin, drift, jac, ws, np.zeros(rd.SCRATCH_SIZE),
-                                   np.zeros(16, dtype=np.int64), base, base, False, generic)
+                                   np.zeros(16, dtype=np.int64), base_i, base_o, generic)
         assert st == 0 and ws[0] == 2.0
         got[generic] = (lin, drift, jac)
     for a, b in zip(got[False], got[True]):

@@ -532,17 +532,17 @@ class FmuSlaveBase(Fmi2Slave):
         return None
 
     # --- fast, non-raising value access (pythonfmu's versions raise on type mismatch) --------
-    @staticmethod
-    def _getter_of(vrs, is_real):
+    def _getter_of(self, vrs):
         """(list(vrs), getter) with getter(values) -> the list of the values at ``vrs`` (a
         slice when they are contiguous), if all of them are Real; else None."""
-        if not all(isinstance(vr, int) and 0 <= vr < len(is_real) and is_real[vr] for vr in vrs):
+        real = self._real_checks
+        if not all(isinstance(vr, int) and vr in real for vr in vrs):
             return None
-        a, n = vrs[0], len(vrs)
-        if list(vrs) == list(range(a, a + n)):
-            return list(vrs), lambda v, a=a, b=a + n: v[a:b]
-        if n == 1:
-            return list(vrs), lambda v, a=a: [v[a]]
+        r = self._range_of(vrs, real)
+        if r is not None:
+            return r[0], lambda v, a=r[1], b=r[2]: v[a:b]
+        if len(vrs) == 1:
+            return list(vrs), lambda v, a=vrs[0]: [v[a]]
         pick = operator.itemgetter(*vrs)
         return list(vrs), lambda v: list(pick(v))
 
@@ -564,7 +564,7 @@ class FmuSlaveBase(Fmi2Slave):
                 key = (vrs[0], len(vrs))
                 r = self._get_ranges.get(key, False)
                 if r is False:
-                    r = self._get_ranges[key] = self._getter_of(vrs, is_real)
+                    r = self._get_ranges[key] = self._getter_of(vrs)
                 if r is not None and vrs == r[0]:
                     return r[1](values)
             return [values[vr] if is_real[vr] else 0.0 for vr in vrs]
