@@ -10,6 +10,7 @@ from rest, output every 50 us (the example's default channels).
     python benchmarks/bench_reference.py --convergence       # co-simulation error vs macro step
     python benchmarks/bench_reference.py --convergence --turbocharger --speeds 1591.55,3183.1
     python benchmarks/bench_reference.py --baseline-rtols 1e-5,1e-4,1e-3   # + baseline cost vs error
+    python benchmarks/bench_reference.py --cosim-steps 1e-5,2e-5::0        # H[:S[:R]], see --help
 
 Prints: (1) the baseline benchmarks/monolithic_jeffcott_frb.py (numba + LSODA, rtol 1e-6);
 (2) ``run_reference`` (Radau, rtol = atol = 1e-8, its default, and LSODA at 1e-8); (3)
@@ -80,21 +81,29 @@ def _load(text):
     return load_system_text(text, name=str(EXAMPLE), base_dir=EXAMPLE.parent)
 
 
-def _with_bearing_parameters(d, values):
-    """The system definition with ``values`` added to every bearing's parameters."""
+def _with_parameters(d, bearing=None, rotor=None):
+    """The system definition with ``bearing`` added to every bearing's parameters and ``rotor``
+    to the rotor's (dicts, None = unchanged)."""
     import dataclasses
 
-    comps = {n: (dataclasses.replace(c, parameters=dict(c.parameters, **values)) if c.station else c)
+    def extra(c):
+        if c.station:
+            return bearing
+        return rotor if c.fmu == "FlexibleRotor" else None
+
+    comps = {n: (dataclasses.replace(c, parameters=dict(c.parameters, **extra(c))) if extra(c) else c)
              for n, c in d.components.items()}
     return dataclasses.replace(d, components=comps)
 
 
 def _cosim_spec(text):
-    """'H' or 'H:max_substep' [s]."""
-    if ":" in text:
-        h, ms = text.split(":")
-        return float(h), float(ms)
-    return float(text)
+    """'H', 'H:S' or 'H:S:R' [s]: macro step H, the bearings' max_substep S and the rotor's
+    max_substep R (S or R empty: the FMU's default)."""
+    parts = text.split(":")
+    if len(parts) > 3 or not parts[0]:
+        raise ValueError(f"--cosim-steps: expected H[:S[:R]], got {text!r}")
+    vals = [float(x) if x else None for x in parts] + [None] * (3 - len(parts))
+    return tuple(vals)
 
 
 def _rss_mb():
@@ -146,13 +155,15 @@ def comparison(stop_time, skip_cosim=False, skip_baseline=False, skip_lsoda=Fals
         ref = load_results(tmp / "ref_Radau")
         win = min(0.25, stop_time / 20)
         for spec in cosim_steps:
-            h, ms = spec if isinstance(spec, tuple) else (spec, None)
-            dh = d if ms is None else _with_bearing_parameters(d, {"max_substep": ms})
-            tag = f"{h:g}" if ms is None else f"{h:g}_sub{ms:g}"
+            h, ms, mr = spec if isinstance(spec, tuple) else (spec, None, None)
+            dh = _with_parameters(d, None if ms is None else {"max_substep": ms},
+                                  None if mr is None else {"max_substep": mr})
+            tag = f"{h:g}_sub{ms}_rsub{mr}"
             w0 = time.perf_counter()
             s = run_system(dh, tmp / f"cosim_{tag}", macro_step=h, progress=False)
             wall = time.perf_counter() - w0
-            what = f"H = {h * 1e6:g} us" + ("" if ms is None else f", bearing max_substep = {ms * 1e6:g} us")
+            what = (f"H = {h * 1e6:g} us" + ("" if ms is None else f", bearing max_substep = {ms * 1e6:g} us")
+                    + ("" if mr is None else f", rotor max_substep = {mr * 1e6:g} us"))
             print(f"  co-simulation run_system (GS, linear-implicit, {what}): {wall:8.1f} s wall "
                   f"({s.status}; {s.steps} steps, {wall / max(1, s.steps) * 1e6:.1f} us/step)", flush=True)
             r = refs["Radau"]
@@ -187,7 +198,8 @@ def comparison(stop_time, skip_cosim=False, skip_baseline=False, skip_lsoda=Fals
     print(f"  peak RSS of this process: {_rss_mb():.0f} MB; results under {tmp}")
 
 
-def convergence(speeds_hz, stop_time, steps, film_model="finite", turbocharger=False):
+def convergence(speeds_hz, stop_time, steps, film_model="finite", turbocharger=False,
+                rotor_substeps=None):
     from orchestrator.master import run_system
     from orchestrator.reference import orbit_rms_error, run_reference
     from orchestrator.results import load_results
@@ -195,8 +207,11 @@ def convergence(speeds_hz, stop_time, steps, film_model="finite", turbocharger=F
     tmp = Path(tempfile.mkdtemp(prefix="bench_reference_conv_"))
     what = "default turbocharger" if turbocharger else f"Laval FRB ({film_model} films)"
     stations = TC_STATIONS if turbocharger else STATIONS
+    sub = ("the FMU's default" if rotor_substeps is None else
+           "one per macro step" if rotor_substeps == 0 else f"H/{rotor_substeps}")
     print(f"co-simulation vs reference, {what}, fixed speed from rest, "
-          f"{stop_time * 1e3:g} ms, e(H) = journal-orbit RMS difference / orbit RMS")
+          f"{stop_time * 1e3:g} ms, rotor max_substep {sub}, "
+          f"e(H) = journal-orbit RMS difference / orbit RMS")
     print("  speed [Hz] | " + " | ".join(f"H = {h * 1e6:g} us" for h in steps) + " | observed orders")
     for hz in speeds_hz:
         if turbocharger:
@@ -214,7 +229,9 @@ def convergence(speeds_hz, stop_time, steps, film_model="finite", turbocharger=F
         ref = load_results(tmp / f"ref{hz}")
         errs = []
         for h in steps:
-            r = run_system(d, tmp / f"co{hz}_{h}", macro_step=h, progress=False)
+            dh = d if rotor_substeps is None else _with_parameters(
+                d, rotor={"max_substep": h / rotor_substeps if rotor_substeps > 0 else 0.0})
+            r = run_system(dh, tmp / f"co{hz}_{h}", macro_step=h, progress=False)
             errs.append(orbit_rms_error(ref, load_results(tmp / f"co{hz}_{h}"), stations)
                         if r.status == "completed" else float("nan"))
         orders = [math.log2(a / b) for a, b in zip(errs, errs[1:])]
@@ -232,19 +249,24 @@ def main(argv=None):
     ap.add_argument("--convergence", action="store_true")
     ap.add_argument("--cosim-steps", default="1e-5,2e-5",
                     help="comparison: macro steps [s] of the co-simulation runs; H:S also sets the "
-                         "bearings' max_substep to S (e.g. 2e-5:2e-5, one ring sub-step per step)")
+                         "bearings' max_substep to S (e.g. 2e-5:2e-5, one ring sub-step per step), "
+                         "H:S:R the rotor's max_substep to R (S or R empty: the default)")
     ap.add_argument("--baseline-rtols", default="",
                     help="comparison: also run the baseline at these rtol values (e.g. 1e-5,1e-4,1e-3) "
                          "and print their cost and error, for a comparison at equal accuracy")
     ap.add_argument("--speeds", default="500,1000", help="--convergence: speeds in Hz")
     ap.add_argument("--steps", default="2e-5,1e-5,5e-6,2.5e-6", help="--convergence: macro steps [s]")
     ap.add_argument("--film-model", default="finite", help="--convergence: finite or short")
+    ap.add_argument("--rotor-substeps", type=int, default=None,
+                    help="--convergence: the rotor's max_substep = H / N at each macro step H "
+                         "(0: one Newmark step per macro step); default: the FMU's max_substep")
     ap.add_argument("--turbocharger", action="store_true",
                     help="--convergence on examples/default_turbocharger.toml instead of the Laval FRB")
     a = ap.parse_args(argv)
     if a.convergence:
         convergence([float(s) for s in a.speeds.split(",")], a.stop_time or 0.02,
-                    [float(s) for s in a.steps.split(",")], a.film_model, a.turbocharger)
+                    [float(s) for s in a.steps.split(",")], a.film_model, a.turbocharger,
+                    a.rotor_substeps)
     else:
         comparison(a.stop_time or 10.0, a.skip_cosim, a.skip_baseline, a.skip_lsoda,
                    [_cosim_spec(s) for s in a.cosim_steps.split(",")],

@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import re
 
+from .newmark import DEFAULT_MAX_SUBSTEP
+
 try:  # inside a built FMU, build_fmu ships the declaration module next to this file
     from ._fmu_support import Variable
 except ModuleNotFoundError as _exc:  # in the repository: the one definition in orchestrator
@@ -87,6 +89,9 @@ def variables(station_names, probe_names, speed) -> list:
           "factor applied to every unbalance of the rotor file"),
         V("n_modes", "parameter", "fixed", "Integer", None, 0,
           "Craig-Bampton fixed-interface modes kept (even number); 0 = full FE model"),
+        V("max_substep", "parameter", "fixed", "Real", "s", DEFAULT_MAX_SUBSTEP,
+          "largest Newmark sub-step: each doStep of h takes ceil(h / max_substep) equal implicit "
+          "steps with the bearing force's linear-implicit model; 0 = one step per doStep"),
         V("omega_in", "input", "continuous", "Real", "rad/s", 0.0,
           "shaft speed at the end of each step, used when speed_source = 'input'", display_unit="rpm"),
     ]
@@ -126,15 +131,17 @@ MODEL_DESCRIPTION_HTML = """
 gyroscopic matrices, 4 lateral degrees of freedom per node), rigid wheels and point masses, unbalance
 forces including the angular-acceleration terms, structural damping and gravity as given in the rotor
 file. Optionally reduced by Craig-Bampton component mode synthesis with the bearing stations as
-interface nodes (<code>n_modes</code>). Each <code>fmi2DoStep</code> is one implicit Newmark
-(average acceleration) step.</p>
+interface nodes (<code>n_modes</code>). Each <code>fmi2DoStep</code> of size h takes
+ceil(h / <code>max_substep</code>) equal implicit Newmark (average acceleration) steps, with the
+bearing force of each sub-step from the linear-implicit model below (default 2.5 us: four
+sub-steps per 10 us step; 0 = one step per doStep).</p>
 <h3>Assumptions</h3>
 <ul>
 <li>Linear lateral dynamics of the shaft (small deflections); axial and torsional motion are not modelled.</li>
 <li>The shaft speed is imposed (run-up profile or <code>omega_in</code>); the rotor does not react on it.</li>
 <li>Wheels are rigid disks; unbalances are point unbalances at nodes (magnitude in g mm, phase in deg).</li>
 <li>Damping is structural (Rayleigh or modal) as given in the rotor file; all film damping comes from the bearing inputs.</li>
-<li>Within a step the bearing force is linear in the journal motion (its linearization at the step start).</li>
+<li>Within a step the bearing force is linear in the journal motion (its linearization at the step start) and, through the drift inputs, in time.</li>
 <li>Axes: x, y lateral, rotation about +z from x toward y; gravity as given in the rotor file.</li>
 </ul>
 <h3>Bearing coupling</h3>

@@ -50,7 +50,7 @@ class FlexibleRotor(_Base):
         return (
             self.value("rotor_file"), self.value("speed_source"), self.value("speed.start_speed"),
             self.value("speed.end_speed"), self.value("speed.ramp_time"), self.value("speed.start_time"),
-            self.value("unbalance_scale"), self.value("n_modes"),
+            self.value("unbalance_scale"), self.value("n_modes"), self.value("max_substep"),
         )
 
     def _build_core(self, key):
@@ -66,7 +66,7 @@ class FlexibleRotor(_Base):
         self._np = importlib.import_module("numpy")
         self._isfinite = math.isfinite
 
-        rotor_file, source, w0, w1, ramp, ts, scale, n_modes = key
+        rotor_file, source, w0, w1, ramp, ts, scale, n_modes, max_substep = key
         if rotor_file:
             path = rotor_file
             if path.startswith("file://"):
@@ -90,13 +90,16 @@ class FlexibleRotor(_Base):
             raise FmuError(f"speed_source must be one of {self._iface.SPEED_SOURCES}, got {source!r}")
         if n_modes < 0:
             raise FmuError(f"n_modes must be >= 0 (0 = full model), got {n_modes}")
+        if not (self._isfinite(max_substep) and max_substep >= 0.0):
+            raise FmuError(f"max_substep must be a finite time >= 0 s (0 = one Newmark step per "
+                           f"doStep), got {max_substep}")
         try:
             profile = speed_mod.RunUpProfile(w0, w1, ramp, ts)
         except ValueError as exc:
             raise FmuError(f"speed.*: {exc}") from None
         core = rotor_core_mod.RotorCore(
             definition, n_modes=None if n_modes == 0 else int(n_modes), speed_source=source,
-            unbalance_scale=scale, profile=profile)
+            unbalance_scale=scale, profile=profile, max_substep=max_substep)
         self.core = core
         self._core_key = key
         self._step_packed = core.step_packed

@@ -33,7 +33,7 @@ import numpy as np
 from numba import njit
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"reassoc", "contract"})
 def _small_solve(A, b):
     """Gaussian elimination with partial pivoting; A, b are overwritten. Returns ok flag."""
     n = b.shape[0]
@@ -68,7 +68,7 @@ def _small_solve(A, b):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"reassoc", "contract"})
 def _woodbury(r, Ainv, AinvU, W, D, st, out, z, Wk):
     """out = (A - U D U^T)^-1 r with U = columns st of the identity."""
     n = r.shape[0]
@@ -101,7 +101,7 @@ def _woodbury(r, Ainv, AinvU, W, D, st, out, z, Wk):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"reassoc", "contract"})
 def newmark_step(q, v, F0, dFdx, dFdv, M, K, G, Ainv, AinvU, W, st, P_unb, me, beta, fg,
                  h, phi0, w0, phi1, w1, alpha, om_ref, work):
     """Advance (q, v) in place by one step.  Returns 0 on success, 1 for a non-finite
@@ -128,13 +128,16 @@ def newmark_step(q, v, F0, dFdx, dFdv, M, K, G, Ainv, AinvU, W, st, P_unb, me, b
                 D[2 * s + i, 2 * s + j] = a + 2.0 / h * b
     # ---- right-hand side
     dom = w1 - w0
+    c4h = 4.0 / h
     for i in range(n):
-        s = 2.0 * fg[i]
-        for j in range(n):
-            s += 4.0 / h * M[i, j] * v[j] - 2.0 * K[i, j] * q[j]
-            if dom != 0.0:
-                s += dom * G[i, j] * v[j]
-        r[i] = s
+        s = 0.0
+        if dom != 0.0:
+            for j in range(n):
+                s += (c4h * M[i, j] + dom * G[i, j]) * v[j] - 2.0 * K[i, j] * q[j]
+        else:
+            for j in range(n):
+                s += c4h * M[i, j] * v[j] - 2.0 * K[i, j] * q[j]
+        r[i] = s + 2.0 * fg[i]
     # unbalance forces at both ends of the step (seed 003 eq. 7-8)
     nu = me.shape[0]
     for u in range(nu):
@@ -176,32 +179,78 @@ def newmark_step(q, v, F0, dFdx, dFdv, M, K, G, Ainv, AinvU, W, st, P_unb, me, b
     return 0
 
 
+#: Default largest Newmark sub-step of one rotor step [s] (RotorCore ``max_substep``, the FMU's
+#: ``max_substep`` parameter): see docs/rotor_model.md, "Sub-steps".
+DEFAULT_MAX_SUBSTEP = 2.5e-6
+
 #: per-station layout of the packed bearing inputs (fmu_rotor.fmu_interface.STATION_INPUTS):
 #: F (2), dF/dx (2 x 2, row-major), dF/dv (2 x 2), drift (2)
 N_STATION_INPUTS = 12
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"reassoc", "contract"})
 def newmark_step_packed(q, v, inputs, F0, dFdx, dFdv, M, K, G, Ainv, AinvU, W, st, P_unb, me,
-                        beta, fg, h, phi0, w0, phi1, w1, alpha, om_ref, work, T_probe, out):
-    """:func:`newmark_step` from the packed inputs (n_st x N_STATION_INPUTS, flat), with the
-    drift folded in as the trapezoidal rule needs it (F0 = F + drift / 2, rotor_core.step);
-    F0, dFdx, dFdv are work arrays.  On success ``out`` gets the outputs: per station x, y,
-    vx, vy, then omega, phi, then probe x, y (T_probe q).  Returns newmark_step's status."""
+                        beta, fg, h, n_sub, phi0, w0, phi1, w1, om_ref, work, T_probe, out):
+    """One macro step of length h as ``n_sub`` equal :func:`newmark_step` sub-steps, from the
+    packed inputs (n_st x N_STATION_INPUTS, flat: F, dF/dx, dF/dv, drift per station).
+
+    Within the macro step the bearing force is the linear-implicit model of rotor_core.step,
+    F(t_n + tau) = F + drift tau/h + Kb (x(tau) - x_n) + Cb (v(tau) - v_n): sub-step j starts
+    from F + drift j/n_sub + Kb dx_j + Cb dv_j (dx_j, dv_j the station motion since t_n) with the
+    drift share drift/n_sub, folded in as the trapezoidal rule needs it (F0 = F_j + drift/(2
+    n_sub)); n_sub = 1 is one Newmark step.  The speed is linear in time over the macro step and
+    the angle phi0 + w0 tau + (w1 - w0) tau^2/(2h), ending at phi1 (the step-mean acceleration,
+    as for one step).  F0, dFdx, dFdv are work arrays; ``work`` has 5 rows of n (rows 3, 4 keep
+    q, v to restore them when a sub-step fails).  On success ``out`` gets per station x, y, vx,
+    vy, then omega, phi, then probe x, y (T_probe q).  Returns newmark_step's status (q, v
+    unchanged on failure)."""
     nst = F0.shape[0]
+    n = q.shape[0]
+    hs = h / n_sub
+    alpha = (w1 - w0) / h
+    for i in range(n):
+        work[3, i] = q[i]
+        work[4, i] = v[i]
     for s in range(nst):
         b = s * N_STATION_INPUTS
-        F0[s, 0] = inputs[b] + 0.5 * inputs[b + 10]
-        F0[s, 1] = inputs[b + 1] + 0.5 * inputs[b + 11]
         for i in range(2):
             for j in range(2):
                 dFdx[s, i, j] = inputs[b + 2 + 2 * i + j]
                 dFdv[s, i, j] = inputs[b + 6 + 2 * i + j]
-    # (a non-finite drift makes F0 non-finite: newmark_step returns 1 for it)
-    status = newmark_step(q, v, F0, dFdx, dFdv, M, K, G, Ainv, AinvU, W, st, P_unb, me, beta,
-                          fg, h, phi0, w0, phi1, w1, alpha, om_ref, work)
-    if status != 0:
-        return status
+    status = 0
+    pa = phi0
+    wa = w0
+    for k in range(n_sub):
+        frac = (k + 0.5) / n_sub
+        for s in range(nst):
+            b = s * N_STATION_INPUTS
+            ix = st[2 * s]
+            iy = st[2 * s + 1]
+            d0 = q[ix] - work[3, ix]
+            d1 = q[iy] - work[3, iy]
+            e0 = v[ix] - work[4, ix]
+            e1 = v[iy] - work[4, iy]
+            for i in range(2):
+                F0[s, i] = (inputs[b + i] + frac * inputs[b + 10 + i]
+                            + dFdx[s, i, 0] * d0 + dFdx[s, i, 1] * d1
+                            + dFdv[s, i, 0] * e0 + dFdv[s, i, 1] * e1)
+        # (a non-finite input makes F0 or the linearization non-finite: newmark_step returns 1)
+        if k == n_sub - 1:
+            pb = phi1
+            wb = w1
+        else:
+            tau = (k + 1) * hs
+            pb = phi0 + w0 * tau + 0.5 * alpha * tau * tau
+            wb = w0 + alpha * tau
+        status = newmark_step(q, v, F0, dFdx, dFdv, M, K, G, Ainv, AinvU, W, st, P_unb, me, beta,
+                              fg, hs, pa, wa, pb, wb, alpha, om_ref, work)
+        if status != 0:
+            for i in range(n):
+                q[i] = work[3, i]
+                v[i] = work[4, i]
+            return status
+        pa = pb
+        wa = wb
     k = 0
     for s in range(nst):
         out[k] = q[st[2 * s]]
@@ -212,7 +261,6 @@ def newmark_step_packed(q, v, inputs, F0, dFdx, dFdv, M, K, G, Ainv, AinvU, W, s
     out[k] = w1
     out[k + 1] = phi1
     k += 2
-    n = q.shape[0]
     for r in range(T_probe.shape[0]):
         acc = 0.0
         for j in range(n):

@@ -11,7 +11,7 @@ import numpy as np
 
 from .assembly import assemble, reduce_massless
 from .craig_bampton import craig_bampton
-from .newmark import N_STATION_INPUTS, factorize, newmark_step_packed
+from .newmark import DEFAULT_MAX_SUBSTEP, N_STATION_INPUTS, factorize, newmark_step_packed
 from .rotor_file import RotorDefinition
 from .speed import RunUpProfile
 
@@ -74,7 +74,9 @@ class RotorCore:
       file), ``omega_rtol`` (relative change of Omega that triggers a new
       factorization, default 1e-3; in between, one defect-correction sweep
       puts the gyroscopic term at the current speed, leaving a relative error
-      of ~3e-8 over a run-up of the default rotor at h = 10 us).
+      of ~3e-8 over a run-up of the default rotor at h = 10 us), ``max_substep``
+      (largest Newmark sub-step [s], default :data:`DEFAULT_MAX_SUBSTEP`; 0 = one
+      Newmark step per call, see :meth:`step`).
 
     Attributes: ``station_names`` (bearing stations, file order), ``probe_names``,
     ``omega`` [rad/s], ``phi`` [rad], ``time`` [s].
@@ -84,7 +86,7 @@ class RotorCore:
     that system is supported), ``phi = 0``, ``time = t0``.
 
     ``step(t, h, F, dF_dx, dF_dv, omega_in=None)``: advance from ``t`` to
-    ``t + h`` with one implicit Newmark step.  ``F`` (n_st, 2) is the bearing
+    ``t + h`` with ceil(h / max_substep) equal implicit Newmark steps.  ``F`` (n_st, 2) is the bearing
     force on each journal at the step start [N]; ``dF_dx[s] = [[dFx/dx, dFx/dy],
     [dFy/dx, dFy/dy]]`` [N/m] and ``dF_dv[s]`` likewise w.r.t. vx, vy [N s/m]
     give the force during the step as ``F + dF_dx dx + dF_dv dv``.  ``t`` must
@@ -98,7 +100,8 @@ class RotorCore:
     """
 
     def __init__(self, definition: RotorDefinition, *, n_modes=None, speed_source="profile",
-                 unbalance_scale=1.0, profile: RunUpProfile | None = None, omega_rtol: float = 1e-3):
+                 unbalance_scale=1.0, profile: RunUpProfile | None = None, omega_rtol: float = 1e-3,
+                 max_substep: float = None):
         if not isinstance(definition, RotorDefinition):
             raise ValueError("definition must be a RotorDefinition (use load_rotor_file)")
         if speed_source not in ("profile", "input"):
@@ -116,6 +119,13 @@ class RotorCore:
         if not isinstance(self.profile, RunUpProfile):
             raise ValueError("profile must be a RunUpProfile")
         self.omega_rtol = float(omega_rtol)
+        if max_substep is None:
+            max_substep = DEFAULT_MAX_SUBSTEP
+        if isinstance(max_substep, bool) or not isinstance(max_substep, (int, float)) \
+                or not math.isfinite(max_substep) or max_substep < 0:
+            raise ValueError(f"max_substep must be a finite time >= 0 s (0 = no sub-steps), "
+                             f"got {max_substep!r}")
+        self.max_substep = float(max_substep)
         self.station_names = list(definition.station_names)
         self.probe_names = list(definition.probe_names)
 
@@ -156,7 +166,7 @@ class RotorCore:
         for p in definition.probes:
             rows += [T[4 * p.node, :], T[4 * p.node + 1, :]]
         self._Tprobe = np.array(rows, dtype=float).reshape(-1, n)
-        self._work = np.zeros((3, n))
+        self._work = np.zeros((5, n))
         nst = len(self.station_names)
         self._bearing_work = (np.zeros((nst, 2)), np.zeros((nst, 2, 2)), np.zeros((nst, 2, 2)))
         self._out = np.zeros(4 * nst + 2 + self._Tprobe.shape[0])
@@ -265,13 +275,15 @@ class RotorCore:
         return self._cache, omega_next
 
     def step(self, t, h, F, dF_dx, dF_dv, omega_in=None, drift=None):
-        """Advance by h (Newmark average acceleration, docs/rotor_model.md).
+        """Advance by h in :meth:`n_substeps` equal Newmark average-acceleration steps
+        (docs/rotor_model.md, "Time integration" and "Sub-steps").
 
         ``F`` (n_stations, 2): bearing forces on the journals at the step start [N];
         ``dF_dx``, ``dF_dv`` (n_stations, 2, 2) [N/m, N s/m] and ``drift`` (n_stations, 2) [N,
         None = 0]: the force at the step end is taken as F + drift + dF_dx dx + dF_dv dv, dx
         and dv the station motion over the step (linear-implicit coupling; a floating ring
-        bearing's linearization and drift carry its ring's dynamics over the step)."""
+        bearing's linearization and drift carry its ring's dynamics over the step); sub-steps
+        take the drift as linear in time."""
         nst = self.n_stations
         F = np.asarray(F, dtype=np.float64)
         dF_dx = np.asarray(dF_dx, dtype=np.float64)
@@ -289,6 +301,13 @@ class RotorCore:
                 raise ValueError(f"expected drift ({nst}, 2), got {drift.shape}")
             b[:, 10:12] = drift
         self.step_packed(t, h, b.reshape(-1), omega_in)
+
+    def n_substeps(self, h: float) -> int:
+        """Newmark sub-steps per step of h [s]: ceil(h / max_substep), at least 1 (a step at
+        most 1e-9 relative above a multiple of max_substep is not split once more)."""
+        if self.max_substep <= 0.0 or h <= self.max_substep:
+            return 1
+        return max(1, math.ceil(h / self.max_substep * (1.0 - 1e-9)))
 
     @property
     def n_outputs(self) -> int:
@@ -327,14 +346,14 @@ class RotorCore:
             if not self._speed_set:
                 w0 = w1
             phi1 = phi0 + 0.5 * h * (w0 + w1)
-        alpha = (w1 - w0) / h
-        (Ainv, AinvU, W), om_ref = self._factors(h, w1)
+        n_sub = self.n_substeps(h)
+        (Ainv, AinvU, W), om_ref = self._factors(h / n_sub, w1)
         if out is None:
             out = self._out
         F0, dFdx, dFdv = self._bearing_work
         status = newmark_step_packed(self.q, self.v, inputs, F0, dFdx, dFdv, self._M, self._K,
                                      self._G, Ainv, AinvU, W, self._st, self._P, self._me,
-                                     self._beta, self._fg, h, phi0, w0, phi1, w1, alpha, om_ref,
+                                     self._beta, self._fg, h, n_sub, phi0, w0, phi1, w1, om_ref,
                                      self._work, self._Tprobe, out)
         if status != 0:
             raise ValueError(f"rotor step at t = {t} s failed: {_STATUS.get(status, status)}")

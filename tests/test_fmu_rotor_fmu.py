@@ -119,7 +119,7 @@ def test_model_description_is_the_declaration(md, rotor_fmu):
                   "dFx_dvx", "dFx_dvy", "dFy_dvx", "dFy_dvy"):
             assert f"{st}.{s}" in names
     assert {"omega", "phi", "omega_in", "compressor_nose.x", "compressor_nose.y", "rotor_file",
-            "speed_source", "unbalance_scale", "n_modes", "speed.start_speed", "speed.end_speed",
+            "speed_source", "unbalance_scale", "n_modes", "max_substep", "speed.start_speed", "speed.end_speed",
             "speed.ramp_time"} <= names
     for v in decl:
         if v.unit is not None:
@@ -293,6 +293,7 @@ def test_nan_input_gives_error_status_and_message(md, unzipped):
     ("integers", {"n_modes": -2}, "n_modes"),
     ("reals", {"speed.ramp_time": -1.0}, "ramp_time"),
     ("reals", {"unbalance_scale": float("nan")}, "unbalance_scale"),
+    ("reals", {"max_substep": -1e-6}, "max_substep"),
     ("strings", {"rotor_file": "/nonexistent/rotor.toml"}, "not found"),
 ])
 def test_bad_parameter_gives_error_status(md, unzipped, kind, setting, needle):

@@ -18,10 +18,12 @@ with Radau at rtol = atol = 1e-8 (its own error is ~1e-6, see test_reference_cor
 Expected order: 2.  Within a macro step the rotor (trapezoidal) sees the bearing force as
 F + drift + Z du, where the bearing's step linearization Z and drift carry the ring's
 linearized dynamics over the step (docs/bearing_model.md), so the coupling is a linearly
-implicit trapezoidal step of the whole system.  Measured (20 ms, 1500 Hz): e = 1.68 %, 0.43 %,
-0.12 %, 0.029 % at H = 20, 10, 5, 2.5 us (orders 1.97, 1.89, 2.03).  With the ring held inside
-the step (``linearization = "ring_held"``, the previous coupling) the error is first order and
-25 times larger at 10 us (21.5, 10.8, 5.42, 2.71 %).
+implicit trapezoidal step of the whole system.  The rotor takes its Newmark sub-steps of at most
+``max_substep`` within the macro step (default 2.5 us); the convergence runs refine it with the
+macro step (max_substep = H/4, the default at H = 10 us).  Measured (20 ms, 1500 Hz): e = 0.62 %,
+0.16 %, 0.043 %, 0.012 % at H = 20, 10, 5, 2.5 us (orders 1.97, 1.89, 1.82; one rotor step per
+macro step: 1.69, 0.43, 0.12, 0.031 %).  With the ring held inside the step (``linearization = "ring_held"``, the previous
+coupling) the error is first order and about 25 times larger at 10 us.
 """
 from __future__ import annotations
 
@@ -29,6 +31,7 @@ import math
 
 import pytest
 
+from fmu_rotor.newmark import DEFAULT_MAX_SUBSTEP
 from orchestrator.master import run_system
 from orchestrator.reference import orbit_rms_error, run_reference
 from orchestrator.results import load_results, read_info
@@ -44,16 +47,21 @@ SPEED_HZ = 1500.0
 @pytest.fixture(scope="module")
 def laval_runs(tmp_path_factory):
     base = tmp_path_factory.mktemp("cosim_vs_ref")
-    text = laval_frb_text(stop_time=0.02, macro_step=H_DEFAULT, output_interval=4e-5, speed_hz=SPEED_HZ,
-                          channels=("rotor.*.x", "rotor.*.y", "lb.ring.omega", "rb.inner.eps"))
+    def text_for(h):  # the rotor's sub-step refined with the macro step (the default at 10 us)
+        return laval_frb_text(stop_time=0.02, macro_step=H_DEFAULT, output_interval=4e-5,
+                              speed_hz=SPEED_HZ, rotor={"max_substep": h / 4},
+                              channels=("rotor.*.x", "rotor.*.y", "lb.ring.omega", "rb.inner.eps"))
+    text = text_for(H_DEFAULT)
     d = load_system_text(text)
     assert d.simulation.macro_step == H_DEFAULT and d.master.algorithm == "gauss-seidel"
+    assert d.components["rotor"].parameters["max_substep"] == DEFAULT_MAX_SUBSTEP
     ref_summary = run_reference(d, base / "ref")
     assert ref_summary.status == "completed", ref_summary.message
     ref = load_results(base / "ref")
     errors = {}
     for k, h in enumerate((H_DEFAULT, H_DEFAULT / 2, H_DEFAULT / 4)):
-        s = run_system(d, base / f"cosim{k}", macro_step=h, progress=False)
+        s = run_system(load_system_text(text_for(h)), base / f"cosim{k}", macro_step=h,
+                       progress=False)
         assert s.status == "completed", s.message
         co = load_results(base / f"cosim{k}")
         assert co.shape == ref.shape
@@ -67,7 +75,7 @@ def test_cosimulation_within_2_percent_of_reference_at_default_macro_step(laval_
     # a real orbit: the journals leave the centre by several um
     r = math.sqrt(sum(float((ref[f"rotor.{s}.{c}"] ** 2).mean()) for s in STATIONS for c in "xy"))
     assert r > 1e-6
-    assert errors[H_DEFAULT] < 0.02, errors  # measured 0.43 %
+    assert errors[H_DEFAULT] < 0.02, errors  # measured 0.16 % (0.43 % with one rotor step per macro step)
 
 
 def test_cosimulation_error_falls_at_second_order(laval_runs):
@@ -92,13 +100,14 @@ def test_ring_held_linearization_is_the_first_order_coupling(laval_runs):
         s = run_system(d, base / f"held{k}", macro_step=h, progress=False)
         assert s.status == "completed", s.message
         e.append(orbit_rms_error(ref, load_results(base / f"held{k}"), STATIONS))
-    assert e[0] > 5 * errors[H_DEFAULT], (e, errors)  # measured 10.8 % against 0.43 %
+    assert e[0] > 5 * errors[H_DEFAULT], (e, errors)  # measured 10.8 % against 0.16 %
     assert 0.7 < math.log2(e[0] / e[1]) < 1.4, e
 
 
 def test_default_turbocharger_within_2_percent_at_top_speed(tmp_path):
     """The product's main case at its top speed, 20 000 rad/s (191 000 rpm), 10 ms from rest
-    at the default 10 us step: measured 0.85 % (the ring-held coupling gave 16.6 %)."""
+    at the default 10 us step: measured 0.30 % (0.78 % with one rotor step per macro step; the
+    ring-held coupling gave 16.6 %)."""
     path = ROOT / "examples" / "default_turbocharger.toml"
     text = path.read_text()
     w = 20000.0
@@ -134,14 +143,16 @@ def test_reference_runs_the_shipped_laval_frb_example(tmp_path):
 def test_plain_bearings_converge_at_second_order(tmp_path):
     """With ``ring.fixed`` the bearing is a plain film whose force depends only on the journal
     state (no drift, the step linearization is the film's own): second order as well."""
-    text = laval_frb_text(stop_time=0.02, output_interval=4e-5, speed_hz=500.0,
-                          bearing={"ring.fixed": True}, channels=("rotor.*.x", "rotor.*.y"))
-    d = load_system_text(text)
-    assert run_reference(d, tmp_path / "ref").status == "completed"
+    def system(h):  # the rotor's sub-step refined with the macro step
+        return load_system_text(laval_frb_text(
+            stop_time=0.02, output_interval=4e-5, speed_hz=500.0, bearing={"ring.fixed": True},
+            rotor={"max_substep": h / 4}, channels=("rotor.*.x", "rotor.*.y")))
+    assert run_reference(system(1e-5), tmp_path / "ref").status == "completed"
     ref = load_results(tmp_path / "ref")
     errors = []
     for k, h in enumerate((2e-5, 1e-5, 5e-6)):
-        assert run_system(d, tmp_path / f"co{k}", macro_step=h, progress=False).status == "completed"
+        assert run_system(system(h), tmp_path / f"co{k}", macro_step=h,
+                          progress=False).status == "completed"
         errors.append(orbit_rms_error(ref, load_results(tmp_path / f"co{k}"), STATIONS))
     orders = [math.log2(a / b) for a, b in zip(errors, errors[1:])]
     assert errors[1] < 1e-3, errors  # measured 0.019 % at 10 us

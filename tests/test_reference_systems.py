@@ -26,8 +26,10 @@ def _toml_value(v):
 
 def laval_frb_text(*, stop_time=0.02, macro_step=1e-5, output_interval=1e-5, speed_hz=1000.0,
                    end_speed_hz=None, ramp_time=0.0, film_model="finite", bearing=None,
-                   master=None, channels=("rotor.*", "lb.*", "rb.*"), rotor_file=LAVAL_ROTOR) -> str:
-    """The Laval rotor on two floating ring bearings at a fixed speed (or a ramp)."""
+                   master=None, channels=("rotor.*", "lb.*", "rb.*"), rotor_file=LAVAL_ROTOR,
+                   rotor=None) -> str:
+    """The Laval rotor on two floating ring bearings at a fixed speed (or a ramp); ``bearing``
+    and ``rotor``: extra parameters of both bearings / of the rotor."""
     w0 = 2 * math.pi * speed_hz
     w1 = 2 * math.pi * (speed_hz if end_speed_hz is None else end_speed_hz)
     bp = dict(LAVAL_FRB, film_model=film_model)
@@ -36,6 +38,7 @@ def laval_frb_text(*, stop_time=0.02, macro_step=1e-5, output_interval=1e-5, spe
              "[components.rotor]", 'fmu = "FlexibleRotor"', "[components.rotor.parameters]",
              f'rotor_file = "{rotor_file}"', f'"speed.start_speed" = {w0!r}',
              f'"speed.end_speed" = {w1!r}', f'"speed.ramp_time" = {float(ramp_time)!r}']
+    lines += [f'"{k}" = {_toml_value(v)}' for k, v in (rotor or {}).items()]
     for name, station in (("lb", "left_bearing"), ("rb", "right_bearing")):
         lines += [f"[components.{name}]", 'fmu = "FloatingRingBearing"', f'station = "{station}"',
                   f"[components.{name}.parameters]"]

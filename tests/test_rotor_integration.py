@@ -63,12 +63,13 @@ def test_energy_conserved_without_damping(turbo, n_modes):
 
 
 def test_second_order_convergence(turbo):
-    """Error at a fixed time falls by ~4 per halving of h (Richardson, run-up with unbalance)."""
+    """Error at a fixed time falls by ~4 per halving of h (Richardson, run-up with unbalance);
+    one Newmark step per call (max_substep = 0), so h is the integration step."""
     prof = RunUpProfile(start_speed=0.0, end_speed=20000.0, ramp_time=0.002)
     T = 0.002
 
     def run(h):
-        core = RotorCore(turbo, n_modes=8, profile=prof, omega_rtol=0.0)
+        core = RotorCore(turbo, n_modes=8, profile=prof, omega_rtol=0.0, max_substep=0.0)
         for _ in range(int(round(T / h))):
             film_step(core, h, c=200.0)
         return core.probe_displacements().ravel().copy()
@@ -293,3 +294,62 @@ def test_random_rotors_build_or_explain():
         except ValueError:
             pass
     assert built > 50 and rejected > 5
+
+
+def _linear_film_run(core, h, T, k=KB, c=200.0, g0=(3.0, -2.0), g1=(4e3, 1e3)):
+    """Steps of h to T on an isotropic linear film plus an outside force g0 + g1 t [N, N/s]
+    per station, the film as its linearization and the ramp of g as the drift (rotor_core.step's
+    linear-implicit model, which is exact for this force)."""
+    dFdx, dFdv = isotropic_film(core.n_stations, k, c)
+    g0, g1 = np.array(g0), np.array(g1)
+    drift = np.tile(g1 * h, (core.n_stations, 1))
+    for _ in range(int(round(T / h))):
+        sm = core.station_motion()
+        F = -k * sm[:, :2] - c * sm[:, 2:] + g0 + g1 * core.time
+        core.step(core.time, h, F, dFdx, dFdv, drift=drift)
+    return core.probe_displacements().ravel().copy(), core.station_motion().ravel().copy()
+
+
+@pytest.mark.parametrize("ramp", [False, True])
+def test_substeps_equal_fine_steps_for_a_linear_film(turbo, ramp):
+    """One call of h with max_substep = h/8 is 8 Newmark steps of h/8: on a force that the
+    linear-implicit model holds exactly (linear film + force linear in time) it equals 8 calls of
+    h/8 to round-off at constant speed, and to the defect correction's remainder in a run-up
+    (the sub-steps share one factorization per call)."""
+    prof = (RunUpProfile(start_speed=5000.0, end_speed=20000.0, ramp_time=0.002) if ramp
+            else RunUpProfile(start_speed=15000.0, end_speed=15000.0, ramp_time=0.0))
+    h, T = 2e-5, 0.002
+    sub = RotorCore(turbo, n_modes=8, profile=prof, omega_rtol=0.0, max_substep=h / 8)
+    assert sub.n_substeps(h) == 8 and sub.n_substeps(h / 8) == 1 and sub.n_substeps(h / 7.9) == 2
+    fine = RotorCore(turbo, n_modes=8, profile=prof, omega_rtol=0.0, max_substep=0.0)
+    one = RotorCore(turbo, n_modes=8, profile=prof, omega_rtol=0.0, max_substep=0.0)
+    a, ma = _linear_film_run(sub, h, T)
+    b, mb = _linear_film_run(fine, h / 8, T)
+    c, _ = _linear_film_run(one, h, T)
+    scale = np.linalg.norm(b)
+    assert scale > 1e-7
+    assert sub.time == pytest.approx(fine.time, rel=1e-12)
+    assert sub.phi == pytest.approx(fine.phi, rel=1e-12) and sub.omega == pytest.approx(fine.omega)
+    tol = 1e-5 if ramp else 1e-10
+    assert np.linalg.norm(a - b) < tol * scale
+    assert np.linalg.norm(ma - mb) < tol * np.linalg.norm(mb)
+    # and the test can tell: one Newmark step of h per call is off by far more
+    assert np.linalg.norm(c - b) > 1e-3 * scale
+
+
+def test_failed_substep_restores_the_state(turbo):
+    """A sub-step that fails after earlier ones succeeded leaves q, v as before the call: an
+    unstable linearization (dF/dx = +8e9 N/m) and a force of 1e300 N pass one 2.5 us sub-step
+    and overflow within the 16 of a 40 us call."""
+    core = RotorCore(turbo, n_modes=4, max_substep=2.5e-6)
+    film_step(core, 1e-5)
+    s = core.get_state()
+    dFdx, dFdv = isotropic_film(2, -8e9, 0.0)
+    F = np.full((2, 2), 1e300)
+    probe = RotorCore(turbo, n_modes=4, max_substep=2.5e-6)
+    probe.set_state(s)
+    probe.step(probe.time, 2.5e-6, F, dFdx, dFdv)  # one sub-step alone succeeds
+    with pytest.raises(ValueError, match="non-finite rotor state"):
+        core.step(core.time, 4e-5, F, dFdx, dFdv)
+    assert np.array_equal(core.q, s.data["q"]) and np.array_equal(core.v, s.data["v"])
+    assert core.time == s.data["time"] and core.phi == s.data["phi"]

@@ -209,7 +209,9 @@ def test_stable_beyond_explicit_limit_of_stiff_film():
 def test_laval_example_run_up_peaks_at_critical_speed():
     """examples/laval_rotor.toml (seed 002 App. C) with an external damper d_ex at the disk, run up
     through its critical speed on a stiff linearized film: the disk amplitude peaks just above
-    sqrt(c_shaft/m) and stays a little below the steady-state resonance amplitude."""
+    sqrt(c_shaft/m), within 1 % of the steady-state resonance amplitude (at this slow ramp the
+    converged peak is 1.0003 times it: h = 2.5, 1 us and 20 us with the default 2.5 us sub-steps
+    agree to 3e-5; one 20 us Newmark step per call gives 0.998)."""
     import dataclasses
     from pathlib import Path
 
@@ -240,4 +242,4 @@ def test_laval_example_run_up_peaks_at_critical_speed():
     grid = np.linspace(0.9, 1.1, 4001) * w_crit
     steady_peak = max(abs(analytic_disk_amplitude(w, kb, cb, d_ex, me)) for w in grid)
     assert steady_peak == pytest.approx(me * w_crit / d_ex, rel=0.02)  # ~ m e w / d_ex
-    assert 0.8 * steady_peak < amp[i] < steady_peak
+    assert 0.99 * steady_peak < amp[i] < 1.01 * steady_peak
