@@ -93,6 +93,7 @@ class FloatingRingBearingCore:
         pv[rd.P_H_SUB] = p["max_substep"]
         pv[rd.P_INPUTS_AT] = 0.0 if p["inputs_at"] == "step_start" else 1.0
         pv[rd.P_LIN] = 1.0 if p["linearization"] == "step" else 0.0
+        pv[rd.P_RESIDUAL] = 1.0 if p["drift_residual"] else 0.0
         self._geometry("inner", pk[rd.OFF_GI:rd.OFF_GO])
         self._geometry("outer", pk[rd.OFF_GO:rd.OFF_SCALE])
         c = max(p["inner.C"], p["outer.C"])

@@ -77,6 +77,11 @@ PARAMETERS = (
          "just taken, with the ring's and mount's own linearized dynamics in it; what the rotor's "
          "linear-implicit step needs; with inputs_at = step_start it acts as ring_held) or "
          "'ring_held' (film derivatives with the ring state frozen, no drift)"),
+    Spec("drift_residual", "Boolean", None, True,
+         "with linearization = step and inputs_at = step_end: add to journal.F*_drift what the "
+         "linear force model missed over the last macro step, F(t) - (F + drift + dF/du du) of the "
+         "step before (a predictor of the force's nonlinear change; Gauss-Seidel coupling error "
+         "2-4 times smaller)"),
 )
 
 INPUTS = (
@@ -122,9 +127,10 @@ OUTPUTS = (
     Spec("journal.dFy_dvx", "Real", "N.s/m", 0.0, "linearization d(journal.Fy)/d(journal.vx) (see parameter linearization)"),
     Spec("journal.dFy_dvy", "Real", "N.s/m", _SQUEEZE_AT_REST, "linearization d(journal.Fy)/d(journal.vy) (see parameter linearization)"),
     Spec("journal.Fx_drift", "Real", "N", 0.0, "change of journal.Fx over the next macro step at fixed "
-         "journal motion, from the ring's and mount's own motion (linearization = step; else 0)"),
+         "journal motion, from the ring's and mount's own motion (linearization = step; else 0), "
+         "plus the last step's residual (drift_residual)"),
     Spec("journal.Fy_drift", "Real", "N", 0.0, "change of journal.Fy over the next macro step at fixed "
-         "journal motion (linearization = step; else 0)"),
+         "journal motion (linearization = step; else 0), plus the last step's residual (drift_residual)"),
     Spec("inner.contact", "Boolean", None, False, "inner film in contact (eps > contact.eps)"),
     Spec("outer.contact", "Boolean", None, False, "outer film in contact (eps > contact.eps)"),
 )

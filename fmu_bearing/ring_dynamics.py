@@ -37,14 +37,16 @@ from .film_global import (N_GEOM, N_RES, R_DISS, R_FX, R_FY, R_TB, R_TJ, ST_OK,
 N_STATE = 9
 # scalar parameters
 (P_MR, P_JR, P_FIXED, P_ELASTIC, P_KX, P_KY, P_DX, P_DY, P_MB, P_G, P_MODEL,
- P_H_SUB, P_INPUTS_AT, P_LIN) = range(14)
-N_PARAM = 14
+ P_H_SUB, P_INPUTS_AT, P_LIN, P_RESIDUAL) = range(15)
+N_PARAM = 15
 # journal input vector: x, y, vx, vy, omega ; housing: x, y, vx, vy
 N_JOURNAL, N_HOUSING = 5, 4
 
 ST_NEWTON = 10
-#: length of the integrator work-state vector ``ws`` (see advance)
-N_WS = 5
+#: length of the work-state vector ``ws``: 0-4 the integrator's (see advance), 5-7 the drift
+#: residual's (the residual x, y [N] added to the drift and the step H [s] it was made for, 0 =
+#: none; see step_kernel)
+N_WS = 8
 STATUS_TEXT = {0: "ok", 1: "non-finite film state", 2: "film state outside the table",
                10: "ring integration did not converge"}
 
@@ -820,6 +822,22 @@ def step_kernel(model, params, coef_i, coef_o, inputs, big_h, y, active, jac, ws
     # from outputs evaluated at the bearing's extrapolated journal state, for which the
     # ring-held linearization is the stable choice (docs/bearing_model.md)
     step_lin = p[P_LIN] != 0.0 and p[P_INPUTS_AT] != 0.0 and do_advance and big_h > 0.0 and has_states
+    # drift residual (parameter drift_residual, docs/bearing_model.md): the force this step end
+    # was predicted to have from the step start's outputs, F + (drift - residual) + Z du
+    resid = (p[P_RESIDUAL] != 0.0 and p[P_LIN] != 0.0 and p[P_INPUTS_AT] != 0.0 and do_advance
+             and big_h > 0.0)
+    have_pred = resid and ws[7] > 0.0 and abs(ws[7] - big_h) <= 1e-6 * big_h
+    px = 0.0
+    py = 0.0
+    if have_pred:
+        d0 = j1[0] - j0[0]
+        d1 = j1[1] - j0[1]
+        d2 = j1[2] - j0[2]
+        d3 = j1[3] - j0[3]
+        px = (results[R_FX] + results[OFF_DRIFT] - ws[5] + lin[0] * d0 + lin[1] * d1
+              + lin[4] * d2 + lin[5] * d3)
+        py = (results[R_FY] + results[OFF_DRIFT + 1] - ws[6] + lin[2] * d0 + lin[3] * d1
+              + lin[6] * d2 + lin[7] * d3)
     st = outputs(p, gi, go, model, coef_i, dui, dai, emi, coef_o, duo, dao, emo, j0, j1, h0,
                  h1, big_h if do_advance else 0.0, y, out_i, out_o, lin, extra, scratch,
                  not step_lin)
@@ -834,6 +852,18 @@ def step_kernel(model, params, coef_i, coef_o, inputs, big_h, y, active, jac, ws
                                 out_i, out_o)
         if st != ST_OK:
             return st
+    if resid:
+        rx = out_i[R_FX] - px if have_pred else 0.0
+        ry = out_i[R_FY] - py if have_pred else 0.0
+        results[OFF_DRIFT] += rx
+        results[OFF_DRIFT + 1] += ry
+        ws[5] = rx
+        ws[6] = ry
+        ws[7] = big_h
+    else:
+        ws[5] = 0.0
+        ws[6] = 0.0
+        ws[7] = 0.0
     wr = 0.0 if p[P_FIXED] != 0.0 else y[4]
     wj = extra[10]
     results[OFF_DERIVED] = wr

@@ -164,8 +164,9 @@ def test_linearization_predicts_the_force_change():
 
 
 def _whirl_state(linearization, mount=None, H=1e-5):
-    """A bearing on a forward-whirl orbit at W (inputs at the step end), after 3 ms."""
-    params = {"linearization": linearization, "inputs_at": "step_end"}
+    """A bearing on a forward-whirl orbit at W (inputs at the step end), after 3 ms; the drift
+    without the residual of the step before (the step linearization alone)."""
+    params = {"linearization": linearization, "inputs_at": "step_end", "drift_residual": False}
     params.update(mount or {})
     core = FloatingRingBearingCore(params)
     r, wo = 2.5e-6, 0.45 * W
@@ -232,6 +233,62 @@ def test_step_linearization_predicts_the_next_step(mount):
         # (massless mount: measured up to 52 %, its algebraic rate is condensed in as well)
         assert err_step < (0.35 if mount is None else 0.6) * np.linalg.norm(change), (change, Z @ du)
         assert err_held > 10 * err_step, (err_step, err_held)
+
+
+LIN_NAMES = ("dFx_dx", "dFx_dy", "dFy_dx", "dFy_dy", "dFx_dvx", "dFx_dvy", "dFy_dvx", "dFy_dvy")
+
+
+@pytest.mark.parametrize("ring_fixed", [False, True], ids=["floating", "plain"])
+def test_drift_residual_is_what_the_linear_model_missed(ring_fixed):
+    """drift_residual (default): the drift output is the step linearization's drift D plus
+    r_n = F_n - (F_n-1 + D_n-1 + Z_n-1 du), the part of the force change over the last step
+    that the linear model F + D + Z du missed (du: the journal's change of x, y, vx, vy over the
+    step).  Checked against a bearing without it on the same inputs: the ring moves the same
+    (every other output equal), the residual is zero on the first step and on a step of another
+    length, and it is a fraction of the force change, not zero."""
+    H = 1e-5
+    base = {"inputs_at": "step_end", "ring.fixed": ring_fixed}
+    on = FloatingRingBearingCore(dict(base))
+    off = FloatingRingBearingCore(dict(base, drift_residual=False))
+    r, wo = 2.5e-6, 0.45 * W
+
+    def journal(t):
+        a = wo * t
+        return np.array([r * math.cos(a), r * math.sin(a), -wo * r * math.sin(a), wo * r * math.cos(a), W])
+
+    iF = [OUTPUT_NAMES.index(n) for n in ("journal.Fx", "journal.Fy")]
+    iD = [OUTPUT_NAMES.index(n) for n in ("journal.Fx_drift", "journal.Fy_drift")]
+    iZ = [OUTPUT_NAMES.index(f"journal.{n}") for n in LIN_NAMES]
+    others = [k for k in range(len(OUTPUT_NAMES)) if k not in iD]
+    for c in (on, off):
+        c.reset(0.0, journal(0.0))
+    t, n_checked, ratios = 0.0, 0, []
+    prev = None
+    for k in range(300):
+        h = 0.5 * H if k == 200 else H
+        j0, j1 = journal(t), journal(t + h)
+        on.step(t, h, j1)
+        off.step(t, h, j1)
+        a, b = on.outputs(), off.outputs()
+        assert np.array_equal(a[others], b[others])
+        if prev is None or k in (200, 201):  # first step, a step of another length, the next
+            assert np.array_equal(a[iD], b[iD])
+        else:
+            z = prev[iZ]
+            du = (j1 - j0)[:4]
+            pred = prev[iF] + prev[iD] + np.array([z[0] * du[0] + z[1] * du[1] + z[4] * du[2] + z[5] * du[3],
+                                                   z[2] * du[0] + z[3] * du[1] + z[6] * du[2] + z[7] * du[3]])
+            resid = b[iF] - pred
+            assert np.allclose(a[iD] - b[iD], resid, rtol=1e-9, atol=1e-12 * np.abs(b[iF]).max())
+            n_checked += 1
+            if k > 100:
+                ratios.append(np.linalg.norm(resid) / np.linalg.norm(b[iF] - prev[iF]))
+        prev = b
+        t += h
+    assert n_checked == 297
+    # after the drop into the film: the residual is a small share of the force change
+    # (measured: median 0.46 % of the force change per step, 1.9 % for the plain bearing)
+    assert 1e-3 < float(np.median(ratios)) < 0.1, float(np.median(ratios))
 
 
 def test_step_linearization_tends_to_the_ring_held_one_as_H_vanishes():

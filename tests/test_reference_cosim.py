@@ -20,9 +20,11 @@ F + drift + Z du, where the bearing's step linearization Z and drift carry the r
 linearized dynamics over the step (docs/bearing_model.md), so the coupling is a linearly
 implicit trapezoidal step of the whole system.  The rotor takes its Newmark sub-steps of at most
 ``max_substep`` within the macro step (default 2.5 us); the convergence runs refine it with the
-macro step (max_substep = H/4, the default at H = 10 us).  Measured (20 ms, 1500 Hz): e = 0.62 %,
-0.16 %, 0.043 %, 0.012 % at H = 20, 10, 5, 2.5 us (orders 1.97, 1.89, 1.82; one rotor step per
-macro step: 1.69, 0.43, 0.12, 0.031 %).  With the ring held inside the step (``linearization = "ring_held"``, the previous
+macro step (max_substep = H/4, the default at H = 10 us); the bearings add the last step's
+residual of the linear force model to the drift (drift_residual, default).  Measured (20 ms,
+1500 Hz): e = 0.38 %, 0.090 %, 0.024 %, 0.0062 % at H = 20, 10, 5, 2.5 us (orders 2.09, 1.90,
+1.96); without the residual 0.62, 0.16, 0.043, 0.012 %; without it and with one rotor step per
+macro step 1.69, 0.43, 0.12, 0.031 %.  With the ring held inside the step (``linearization = "ring_held"``, the previous
 coupling) the error is first order and about 25 times larger at 10 us.
 """
 from __future__ import annotations
@@ -75,7 +77,7 @@ def test_cosimulation_within_2_percent_of_reference_at_default_macro_step(laval_
     # a real orbit: the journals leave the centre by several um
     r = math.sqrt(sum(float((ref[f"rotor.{s}.{c}"] ** 2).mean()) for s in STATIONS for c in "xy"))
     assert r > 1e-6
-    assert errors[H_DEFAULT] < 0.02, errors  # measured 0.16 % (0.43 % with one rotor step per macro step)
+    assert errors[H_DEFAULT] < 0.02, errors  # measured 0.090 %
 
 
 def test_cosimulation_error_falls_at_second_order(laval_runs):
@@ -100,14 +102,14 @@ def test_ring_held_linearization_is_the_first_order_coupling(laval_runs):
         s = run_system(d, base / f"held{k}", macro_step=h, progress=False)
         assert s.status == "completed", s.message
         e.append(orbit_rms_error(ref, load_results(base / f"held{k}"), STATIONS))
-    assert e[0] > 5 * errors[H_DEFAULT], (e, errors)  # measured 10.8 % against 0.16 %
+    assert e[0] > 5 * errors[H_DEFAULT], (e, errors)  # measured 10.8 % against 0.090 %
     assert 0.7 < math.log2(e[0] / e[1]) < 1.4, e
 
 
 def test_default_turbocharger_within_2_percent_at_top_speed(tmp_path):
     """The product's main case at its top speed, 20 000 rad/s (191 000 rpm), 10 ms from rest
-    at the default 10 us step: measured 0.30 % (0.78 % with one rotor step per macro step; the
-    ring-held coupling gave 16.6 %)."""
+    at the default 10 us step: measured 0.066 % (0.30 % without the bearings' drift residual,
+    0.78 % without it and the rotor's sub-steps; the ring-held coupling gave 16.6 %)."""
     path = ROOT / "examples" / "default_turbocharger.toml"
     text = path.read_text()
     w = 20000.0
