@@ -80,7 +80,10 @@ gives them over one macro step with the ring's and mount's linearized dynamics i
 when the inputs are the state at the step end (<code>inputs_at = "step_end"</code>, a Gauss-Seidel master
 stepping the rotor first); with <code>inputs_at = "step_start"</code> the outputs are the ring-held ones.
 Feed them to the rotor's <code>&lt;station&gt;.dF..</code> and <code>&lt;station&gt;.F*_drift</code> inputs so
-that the rotor treats the films implicitly.</p>
+that the rotor treats the films implicitly. With <code>drift_residual = true</code> (default; <code>"step"</code>
+and <code>inputs_at = "step_end"</code>) the drift also carries what this linear model missed over the last
+step, F(t) - (F + drift + dF/du du) of the step before: a predictor of the force's nonlinear change,
+zero on the first step and after a change of the step size.</p>
 <h3>Contact</h3>
 <p>Above <code>contact.eps</code> (0.98) the film force is taken at that eccentricity and a penalty contact
 (stiffness <code>contact.k</code>, damping <code>contact.d</code>, Coulomb friction <code>contact.mu</code>)
