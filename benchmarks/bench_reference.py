@@ -19,7 +19,9 @@ reference and co-simulation / baseline; and the
 journal-orbit differences (pointwise RMS and windowed envelope) of the co-simulation, the
 LSODA reference and the baseline from the Radau reference.
 
-``--convergence``: the Laval FRB (finite films, the product default) at a fixed speed from rest,
+``--convergence``: the Laval FRB (finite films, the product default) at a fixed speed from rest
+(``--rotor-substeps N``: the rotor's max_substep = H/N; ``--no-drift-residual``: without the
+bearings' drift residual),
 co-simulated at several macro steps against the reference, e(H) as in tests/test_reference_cosim.py.
 """
 from __future__ import annotations
@@ -199,7 +201,7 @@ def comparison(stop_time, skip_cosim=False, skip_baseline=False, skip_lsoda=Fals
 
 
 def convergence(speeds_hz, stop_time, steps, film_model="finite", turbocharger=False,
-                rotor_substeps=None):
+                rotor_substeps=None, drift_residual=True):
     from orchestrator.master import run_system
     from orchestrator.reference import orbit_rms_error, run_reference
     from orchestrator.results import load_results
@@ -211,6 +213,7 @@ def convergence(speeds_hz, stop_time, steps, film_model="finite", turbocharger=F
            "one per macro step" if rotor_substeps == 0 else f"H/{rotor_substeps}")
     print(f"co-simulation vs reference, {what}, fixed speed from rest, "
           f"{stop_time * 1e3:g} ms, rotor max_substep {sub}, "
+          f"drift residual {'on' if drift_residual else 'off'}, "
           f"e(H) = journal-orbit RMS difference / orbit RMS")
     print("  speed [Hz] | " + " | ".join(f"H = {h * 1e6:g} us" for h in steps) + " | observed orders")
     for hz in speeds_hz:
@@ -229,8 +232,10 @@ def convergence(speeds_hz, stop_time, steps, film_model="finite", turbocharger=F
         ref = load_results(tmp / f"ref{hz}")
         errs = []
         for h in steps:
-            dh = d if rotor_substeps is None else _with_parameters(
-                d, rotor={"max_substep": h / rotor_substeps if rotor_substeps > 0 else 0.0})
+            dh = _with_parameters(
+                d, bearing=None if drift_residual else {"drift_residual": False},
+                rotor=None if rotor_substeps is None else
+                {"max_substep": h / rotor_substeps if rotor_substeps > 0 else 0.0})
             r = run_system(dh, tmp / f"co{hz}_{h}", macro_step=h, progress=False)
             errs.append(orbit_rms_error(ref, load_results(tmp / f"co{hz}_{h}"), stations)
                         if r.status == "completed" else float("nan"))
@@ -257,6 +262,8 @@ def main(argv=None):
     ap.add_argument("--speeds", default="500,1000", help="--convergence: speeds in Hz")
     ap.add_argument("--steps", default="2e-5,1e-5,5e-6,2.5e-6", help="--convergence: macro steps [s]")
     ap.add_argument("--film-model", default="finite", help="--convergence: finite or short")
+    ap.add_argument("--no-drift-residual", action="store_true",
+                    help="--convergence: the bearings with drift_residual = false")
     ap.add_argument("--rotor-substeps", type=int, default=None,
                     help="--convergence: the rotor's max_substep = H / N at each macro step H "
                          "(0: one Newmark step per macro step); default: the FMU's max_substep")
@@ -266,7 +273,7 @@ def main(argv=None):
     if a.convergence:
         convergence([float(s) for s in a.speeds.split(",")], a.stop_time or 0.02,
                     [float(s) for s in a.steps.split(",")], a.film_model, a.turbocharger,
-                    a.rotor_substeps)
+                    a.rotor_substeps, not a.no_drift_residual)
     else:
         comparison(a.stop_time or 10.0, a.skip_cosim, a.skip_baseline, a.skip_lsoda,
                    [_cosim_spec(s) for s in a.cosim_steps.split(",")],
