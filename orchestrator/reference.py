@@ -47,6 +47,32 @@ from fmu_bearing.film_global import R_FX, R_FY, N_RES
 from fmu_rotor.fmu_interface import STATION_INPUTS as _ROTOR_STATION_INPUTS
 from orchestrator.results import ResultWriter
 
+#: The packing layout of fmu_bearing.ring_dynamics and film_global that this module's numba
+#: kernels were compiled for.  numba bakes such constants into its on-disk cache of this file,
+#: and that cache is keyed on this file alone: a change of the layout there alone would load
+#: stale kernels that read the wrong parameters (a Radau run that crawls, or wrong forces).  So
+#: the layout is written here as well and checked at import: a change there must be repeated
+#: here, which also renews this file's cache.
+_RD_LAYOUT = {"N_PARAM": 15, "OFF_GI": 15, "OFF_GO": 23, "OFF_SCALE": 31, "OFF_SLICE": 40,
+              "N_STATE": 9, "N_INPUTS": 18, "N_PACKED": 46, "N_RESULTS": 46, "SCRATCH_SIZE": 512,
+              "R_FX": 0, "R_FY": 1, "N_RES": 11}
+
+
+def _check_layout(now: dict) -> None:
+    """ImportError naming the constants of ``now`` that differ from :data:`_RD_LAYOUT`."""
+    changed = {k: (_RD_LAYOUT.get(k), now.get(k)) for k in set(now) | set(_RD_LAYOUT)
+               if _RD_LAYOUT.get(k) != now.get(k)}
+    if changed:
+        raise ImportError(
+            "orchestrator.reference: the bearing kernels' packing layout changed ("
+            + ", ".join(f"{k}: {a} -> {b}" for k, (a, b) in sorted(changed.items()))
+            + "); update _RD_LAYOUT in orchestrator/reference.py (its numba cache holds the old "
+              "constants)")
+
+
+_check_layout(dict({k: getattr(rd, k, None) for k in _RD_LAYOUT if k not in ("R_FX", "R_FY", "N_RES")},
+                   R_FX=R_FX, R_FY=R_FY, N_RES=N_RES))
+
 ROTOR_FMU = "FlexibleRotor"
 BEARING_FMU = "FloatingRingBearing"
 METHODS = ("Radau", "LSODA")
