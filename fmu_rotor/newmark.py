@@ -69,8 +69,47 @@ def _small_solve(A, b):
 
 
 @njit(cache=True, fastmath={"reassoc", "contract"})
-def _woodbury(r, Ainv, AinvU, W, D, st, out, z, Wk):
-    """out = (A - U D U^T)^-1 r with U = columns st of the identity."""
+def _bearing_gain(dFdx, dFdv, h, W, Mk):
+    """Mk = (I - D W)^-1 D with D = Kb + (2/h) Cb (block diagonal, one 2x2 block per station),
+    the bearing part of the Woodbury update (module doc); it depends on the step size and the
+    linearization only, so the sub-steps of a call share it.  Returns 0, 1 for a non-finite
+    linearization, 2 for a singular I - D W."""
+    nst = dFdx.shape[0]
+    m = 2 * nst
+    D = np.zeros((m, m))
+    for s in range(nst):
+        for i in range(2):
+            for j in range(2):
+                a = dFdx[s, i, j]
+                b = dFdv[s, i, j]
+                if not (np.isfinite(a) and np.isfinite(b)):
+                    return 1
+                D[2 * s + i, 2 * s + j] = a + 2.0 / h * b
+    IDW = np.empty((m, m))  # I - D W
+    for i in range(m):
+        for j in range(m):
+            s2 = 0.0
+            for k in range(m):
+                s2 += D[i, k] * W[k, j]
+            IDW[i, j] = (1.0 if i == j else 0.0) - s2
+    Wk = np.empty((m, m))
+    col = np.empty(m)
+    for c in range(m):  # column c of (I - D W)^-1 D (_small_solve overwrites its matrix)
+        for i in range(m):
+            col[i] = D[i, c]
+            for j in range(m):
+                Wk[i, j] = IDW[i, j]
+        if not _small_solve(Wk, col):
+            return 2
+        for i in range(m):
+            Mk[i, c] = col[i]
+    return 0
+
+
+@njit(cache=True, fastmath={"reassoc", "contract"})
+def _woodbury(r, Ainv, AinvU, Mk, st, out, z):
+    """out = (A - U D U^T)^-1 r = A^-1 r + A^-1 U Mk (A^-1 r)_st, U = columns st of the
+    identity, Mk from :func:`_bearing_gain`."""
     n = r.shape[0]
     m = st.shape[0]
     for i in range(n):
@@ -79,53 +118,34 @@ def _woodbury(r, Ainv, AinvU, W, D, st, out, z, Wk):
             s += Ainv[i, j] * r[j]
         out[i] = s
     if m == 0:
-        return True
-    # z = D y_st ; Wk = I - D W
+        return
     for i in range(m):
         s = 0.0
         for k in range(m):
-            s += D[i, k] * out[st[k]]
+            s += Mk[i, k] * out[st[k]]
         z[i] = s
-        for j in range(m):
-            s2 = 0.0
-            for k in range(m):
-                s2 += D[i, k] * W[k, j]
-            Wk[i, j] = (1.0 if i == j else 0.0) - s2
-    if not _small_solve(Wk, z):
-        return False
     for i in range(n):
         s = 0.0
         for k in range(m):
             s += AinvU[i, k] * z[k]
         out[i] += s
-    return True
 
 
 @njit(cache=True, fastmath={"reassoc", "contract"})
-def newmark_step(q, v, F0, dFdx, dFdv, M, K, G, Ainv, AinvU, W, st, P_unb, me, beta, fg,
-                 h, phi0, w0, phi1, w1, alpha, om_ref, work):
-    """Advance (q, v) in place by one step.  Returns 0 on success, 1 for a non-finite
-    input, 2 for a singular bearing update, 3 for a non-finite result."""
+def _newmark_core(q, v, F0, dFdv, M, K, G, Ainv, AinvU, Mk, st, P_unb, me, beta, fg,
+                  h, phi0, w0, phi1, w1, alpha, om_ref, work):
+    """:func:`newmark_step` with the bearing gain Mk given.  Returns 0, 1 for a non-finite
+    F0, 3 for a non-finite result; (q, v) change only on success."""
     n = q.shape[0]
     nst = F0.shape[0]
-    m = 2 * nst
     r = work[0]
     dq = work[1]
     corr = work[2]
-    z = np.empty(m)
-    D = np.zeros((m, m))
-    Wk = np.empty((m, m))
-    # ---- bearing linearization D = Kb + 2/h Cb (block diagonal) and input check
+    z = np.empty(2 * nst)
     for s in range(nst):
         for i in range(2):
             if not np.isfinite(F0[s, i]):
                 return 1
-            for j in range(2):
-                a = dFdx[s, i, j]
-                b = dFdv[s, i, j]
-                if not (np.isfinite(a) and np.isfinite(b)):
-                    return 1
-                D[2 * s + i, 2 * s + j] = a + 2.0 / h * b
     # ---- right-hand side
     dom = w1 - w0
     c4h = 4.0 / h
@@ -156,8 +176,7 @@ def newmark_step(q, v, F0, dFdx, dFdv, M, K, G, Ainv, AinvU, W, st, P_unb, me, b
                 val -= 2.0 * dFdv[s, i, j] * v[st[2 * s + j]]
             r[k] += val
     # ---- solve
-    if not _woodbury(r, Ainv, AinvU, W, D, st, dq, z, Wk):
-        return 2
+    _woodbury(r, Ainv, AinvU, Mk, st, dq, z)
     dw = w1 - om_ref
     if dw != 0.0:
         # defect correction for Omega_{n+1} != Omega_ref: residual -(2/h) dw G dq
@@ -166,8 +185,7 @@ def newmark_step(q, v, F0, dFdx, dFdv, M, K, G, Ainv, AinvU, W, st, P_unb, me, b
             for j in range(n):
                 s += G[i, j] * dq[j]
             r[i] = -2.0 / h * dw * s
-        if not _woodbury(r, Ainv, AinvU, W, D, st, corr, z, Wk):
-            return 2
+        _woodbury(r, Ainv, AinvU, Mk, st, corr, z)
         for i in range(n):
             dq[i] += corr[i]
     for i in range(n):
@@ -177,6 +195,20 @@ def newmark_step(q, v, F0, dFdx, dFdv, M, K, G, Ainv, AinvU, W, st, P_unb, me, b
         q[i] += dq[i]
         v[i] = 2.0 / h * dq[i] - v[i]
     return 0
+
+
+@njit(cache=True, fastmath={"reassoc", "contract"})
+def newmark_step(q, v, F0, dFdx, dFdv, M, K, G, Ainv, AinvU, W, st, P_unb, me, beta, fg,
+                 h, phi0, w0, phi1, w1, alpha, om_ref, work):
+    """Advance (q, v) in place by one step.  Returns 0 on success, 1 for a non-finite
+    input, 2 for a singular bearing update, 3 for a non-finite result."""
+    m = 2 * F0.shape[0]
+    Mk = np.empty((m, m))
+    status = _bearing_gain(dFdx, dFdv, h, W, Mk)
+    if status != 0:
+        return status
+    return _newmark_core(q, v, F0, dFdv, M, K, G, Ainv, AinvU, Mk, st, P_unb, me, beta, fg,
+                         h, phi0, w0, phi1, w1, alpha, om_ref, work)
 
 
 #: Default largest Newmark sub-step of one rotor step [s] (RotorCore ``max_substep``, the FMU's
@@ -200,10 +232,10 @@ def newmark_step_packed(q, v, inputs, F0, dFdx, dFdv, M, K, G, Ainv, AinvU, W, s
     drift share drift/n_sub, folded in as the trapezoidal rule needs it (F0 = F_j + drift/(2
     n_sub)); n_sub = 1 is one Newmark step.  The speed is linear in time over the macro step and
     the angle phi0 + w0 tau + (w1 - w0) tau^2/(2h), ending at phi1 (the step-mean acceleration,
-    as for one step).  F0, dFdx, dFdv are work arrays; ``work`` has 5 rows of n (rows 3, 4 keep
-    q, v to restore them when a sub-step fails).  On success ``out`` gets per station x, y, vx,
-    vy, then omega, phi, then probe x, y (T_probe q).  Returns newmark_step's status (q, v
-    unchanged on failure)."""
+    as for one step).  The bearing gain (:func:`_bearing_gain`) is formed once for all sub-steps.
+    F0, dFdx, dFdv are work arrays; ``work`` has 5 rows of n (rows 3, 4 keep q, v to restore them
+    when a sub-step fails).  On success ``out`` gets :func:`rotor_outputs`.  Returns
+    newmark_step's status (q, v unchanged on failure)."""
     nst = F0.shape[0]
     n = q.shape[0]
     hs = h / n_sub
@@ -217,7 +249,10 @@ def newmark_step_packed(q, v, inputs, F0, dFdx, dFdv, M, K, G, Ainv, AinvU, W, s
             for j in range(2):
                 dFdx[s, i, j] = inputs[b + 2 + 2 * i + j]
                 dFdv[s, i, j] = inputs[b + 6 + 2 * i + j]
-    status = 0
+    Mk = np.empty((2 * nst, 2 * nst))
+    status = _bearing_gain(dFdx, dFdv, hs, W, Mk)  # one per call: the sub-steps share it
+    if status != 0:
+        return status
     pa = phi0
     wa = w0
     for k in range(n_sub):
@@ -234,7 +269,7 @@ def newmark_step_packed(q, v, inputs, F0, dFdx, dFdv, M, K, G, Ainv, AinvU, W, s
                 F0[s, i] = (inputs[b + i] + frac * inputs[b + 10 + i]
                             + dFdx[s, i, 0] * d0 + dFdx[s, i, 1] * d1
                             + dFdv[s, i, 0] * e0 + dFdv[s, i, 1] * e1)
-        # (a non-finite input makes F0 or the linearization non-finite: newmark_step returns 1)
+        # (a non-finite input makes F0 non-finite: _newmark_core returns 1)
         if k == n_sub - 1:
             pb = phi1
             wb = w1
@@ -242,8 +277,8 @@ def newmark_step_packed(q, v, inputs, F0, dFdx, dFdv, M, K, G, Ainv, AinvU, W, s
             tau = (k + 1) * hs
             pb = phi0 + w0 * tau + 0.5 * alpha * tau * tau
             wb = w0 + alpha * tau
-        status = newmark_step(q, v, F0, dFdx, dFdv, M, K, G, Ainv, AinvU, W, st, P_unb, me, beta,
-                              fg, hs, pa, wa, pb, wb, alpha, om_ref, work)
+        status = _newmark_core(q, v, F0, dFdv, M, K, G, Ainv, AinvU, Mk, st, P_unb, me, beta,
+                               fg, hs, pa, wa, pb, wb, alpha, om_ref, work)
         if status != 0:
             for i in range(n):
                 q[i] = work[3, i]
@@ -251,22 +286,33 @@ def newmark_step_packed(q, v, inputs, F0, dFdx, dFdv, M, K, G, Ainv, AinvU, W, s
             return status
         pa = pb
         wa = wb
+    rotor_outputs(q, v, st, w1, phi1, T_probe, out)
+    return 0
+
+
+@njit(cache=True)
+def rotor_outputs(q, v, st, omega, phi, T_probe, out):
+    """The rotor's outputs in FMU order into ``out``: per station x, y, vx, vy (st: the station
+    DOFs, x and y per station, flat), then omega, phi, then per probe x, y (T_probe q).
+    Returns the number of values written."""
     k = 0
-    for s in range(nst):
+    for s in range(st.shape[0] // 2):
         out[k] = q[st[2 * s]]
         out[k + 1] = q[st[2 * s + 1]]
         out[k + 2] = v[st[2 * s]]
         out[k + 3] = v[st[2 * s + 1]]
         k += 4
-    out[k] = w1
-    out[k + 1] = phi1
+    out[k] = omega
+    out[k + 1] = phi
     k += 2
+    n = q.shape[0]
     for r in range(T_probe.shape[0]):
         acc = 0.0
         for j in range(n):
             acc += T_probe[r, j] * q[j]
-        out[k + r] = acc
-    return 0
+        out[k] = acc
+        k += 1
+    return k
 
 
 def factorize(M, C, G, K, h, omega_ref, st):

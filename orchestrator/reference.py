@@ -45,6 +45,7 @@ from fmu_bearing.bearing_core import FloatingRingBearingCore
 from fmu_bearing.bearing_params import OUTPUTS as _BEARING_OUTPUT_SPECS
 from fmu_bearing.film_global import R_FX, R_FY, N_RES
 from fmu_rotor.fmu_interface import STATION_INPUTS as _ROTOR_STATION_INPUTS
+from fmu_rotor.newmark import rotor_outputs
 from orchestrator.results import ResultWriter
 
 #: The packing layout of fmu_bearing.ring_dynamics and film_global that this module's numba
@@ -70,8 +71,7 @@ def _check_layout(now: dict) -> None:
               "constants)")
 
 
-_check_layout(dict({k: getattr(rd, k, None) for k in _RD_LAYOUT if k not in ("R_FX", "R_FY", "N_RES")},
-                   R_FX=R_FX, R_FY=R_FY, N_RES=N_RES))
+_check_layout({k: getattr(rd, k, None) for k in _RD_LAYOUT})  # (rd re-exports film_global's R_*)
 
 ROTOR_FMU = "FlexibleRotor"
 BEARING_FMU = "FloatingRingBearing"
@@ -267,22 +267,7 @@ def _sample_kernel(t, z, row, n, st_all, b_station, Tprobe, pr, st, models, plis
     core's evaluate_outputs.  Returns 0 or status * 100 + bearing index + 1."""
     om, phi, _al = _speed(pr, t)
     nst = st_all.shape[0]
-    k = 0
-    for s in range(nst):
-        row[k] = z[st_all[s, 0]]
-        row[k + 1] = z[st_all[s, 1]]
-        row[k + 2] = z[n + st_all[s, 0]]
-        row[k + 3] = z[n + st_all[s, 1]]
-        k += 4
-    row[k] = om
-    row[k + 1] = phi
-    k += 2
-    for i in range(Tprobe.shape[0]):
-        acc = 0.0
-        for j in range(n):
-            acc += Tprobe[i, j] * z[j]
-        row[k] = acc
-        k += 1
+    k = rotor_outputs(z[:n], z[n:2 * n], st_all.reshape(-1), om, phi, Tprobe, row)
     k_in = k
     nin = fsel.shape[0]
     k += nin * nst
