@@ -4,7 +4,8 @@ Uses a toy FMU (a numba kernel in a throw-away core package) so that the infrast
 tested independently of the physics: unit post-processing and fmpy validate, import from the
 stable cache and numba cache hits across processes, fallback when the cache is not writable,
 two builds with the same model identifier and package name in one process, errors in hooks
-and a damaged FMU giving error statuses (never a crash), state of discrete outputs, the CLI.
+and a damaged FMU giving error statuses (never a crash), state of discrete outputs, the CLI,
+the mended PythonFMU binary and clean process exits.
 """
 from __future__ import annotations
 
@@ -370,10 +371,25 @@ def test_stable_cache_makes_numba_cache_hit_in_the_next_process(toy_fmus, tmp_pa
     assert list(pkg.rglob("*.nbi"))
 
 
+def test_built_fmus_carry_the_mended_pythonfmu_binary(toy_fmus):
+    """build_fmu mends the use-after-free in PythonFMU's exit finalizer (pythonfmu_exit_fix);
+    the binary differs from PythonFMU's only in the 5 bytes of that tail jump."""
+    import pythonfmu
+
+    from orchestrator.fmu_export.pythonfmu_exit_fix import patch_exit_finalizer
+
+    shipped = (Path(pythonfmu.__file__).parent / "resources/binaries/linux64/libpythonfmu-export.so").read_bytes()
+    with zipfile.ZipFile(toy_fmus[5.0]) as z:
+        built = z.read("binaries/linux64/ToySlave.so")
+    assert patch_exit_finalizer(built).status == "already patched"
+    assert len(built) == len(shipped) and 1 <= sum(a != b for a, b in zip(built, shipped)) <= 5
+    assert built == patch_exit_finalizer(shipped).data
+
+
 def test_processes_loading_cached_kernels_exit_cleanly(toy_fmus, tmp_path):
-    """Regression: without the scipy.linalg preload in slave_support.bootstrap, about half of
-    the processes that load a cached numba kernel inside an FMU call abort at exit with
-    "corrupted double-linked list" (PythonFMU 0.7.0, numba 0.68, scipy 1.17)."""
+    """Regression: with PythonFMU's own binary, 9 of 20 processes that loaded the toy FMU's
+    cached kernel aborted at exit with "corrupted double-linked list" (the use-after-free that
+    pythonfmu_exit_fix mends; PythonFMU 0.7.0, numba 0.68); with the mended binary 0 of 70."""
     cache = tmp_path / "cache"
     _run_clean(tmp_path, toy_fmus[5.0], cache)  # compile and save
     for _ in range(6):

@@ -6,6 +6,7 @@
 subprocess, then post-processes the FMU: UnitDefinitions, units and display units on every
 Real, descriptions, DefaultExperiment (all from the single declaration), a consistency check
 of the generated ModelVariables against that declaration, and ``documentation/index.html``.
+The linux64 binary gets the mend of :mod:`.pythonfmu_exit_fix` (a use-after-free at exit).
 """
 from __future__ import annotations
 
@@ -18,16 +19,19 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import warnings
 import zipfile
 from pathlib import Path
 from typing import Any, Iterable, Mapping, Optional, Sequence
 from xml.dom.minidom import parseString
 from xml.etree import ElementTree as ET
 
-from . import slave_support
+from . import pythonfmu_exit_fix, slave_support
 from .slave_support import BUILD_INFO_FILE, UNITS, Variable, check_declaration, units_used
 
 SUPPORT_SOURCE = Path(slave_support.__file__)
+#: the mend of PythonFMU's linux64 binary applied to every build (see pythonfmu_exit_fix.py)
+EXIT_FIX_SOURCE = Path(pythonfmu_exit_fix.__file__)
 #: The bootstrap every slave script starts with (see slave_header.py).
 HEADER_SOURCE = Path(__file__).with_name("slave_header.py")
 _IGNORE = shutil.ignore_patterns("__pycache__", "*.pyc", "*.nbi", "*.nbc", "tests", ".pytest_cache")
@@ -72,6 +76,7 @@ def content_hash(
         h.update(label.encode() + b"\0" + len(data).to_bytes(8, "little") + data)
 
     add("builder", Path(__file__).read_bytes())
+    add("exit_fix", EXIT_FIX_SOURCE.read_bytes())
     add("support", SUPPORT_SOURCE.read_bytes())
     add("template", Path(slave_template).read_bytes())
     add("header", HEADER_SOURCE.read_bytes())
@@ -431,6 +436,12 @@ def build_fmu(
                         zout.writestr("modelDescription.xml", new_md)
                     elif "__pycache__" in item.filename:
                         continue
+                    elif item.filename.startswith("binaries/linux64/") and item.filename.endswith(".so"):
+                        fix = pythonfmu_exit_fix.patch_exit_finalizer(zin.read(item.filename))
+                        if not fix.fixed:
+                            warnings.warn(f"{model_identifier}: {item.filename} left as built by PythonFMU, "
+                                          f"its exit finalizer was not mended: {fix.reason}", stacklevel=2)
+                        zout.writestr(item, fix.data)
                     else:
                         zout.writestr(item, zin.read(item.filename))
         shutil.move(str(tmp_fmu), str(final))
