@@ -24,6 +24,7 @@ import hashlib
 import json
 import os
 import shutil
+import sys
 import tempfile
 from pathlib import Path
 
@@ -347,10 +348,33 @@ class FmuInstance:
                 pass
         if self.state != "freed":
             try:
-                self.fmu.freeInstance()
+                self.fmu.fmi2FreeInstance(self.fmu.component)
+                release_pythonfmu_guard(self.fmu.dll, self.md)
+                self.fmu.freeLibrary()
             except Exception:  # noqa: BLE001
                 pass
             self.state = "freed"
 
 
-__all__ = ["FmuInstance", "LoadedFmu", "FmuCallError", "builtin_fmu", "build_cache_dir", "fmi2FMUstate"]
+def release_pythonfmu_guard(dll, md) -> bool:
+    """Reset the global interpreter guard of a PythonFMU linux64 binary while it is valid.
+
+    PythonFMU (0.7.0) resets that ``std::shared_ptr`` again in an ELF finalizer at process exit,
+    after C++ has destroyed it: a use-after-free that aborts some hosts at exit ("corrupted
+    double-linked list"; orchestrator/fmu_export/pythonfmu_exit_fix.py). Our own FMUs carry a
+    mended binary; this defuses PythonFMU FMUs built elsewhere. The exported
+    ``finalizePythonInterpreter`` only drops the guard's global reference (the instances hold
+    their own); a later instantiation creates a new one. Returns whether it was called.
+    """
+    if not sys.platform.startswith("linux") or not (md.generationTool or "").startswith("PythonFMU"):
+        return False
+    fn = getattr(dll, "finalizePythonInterpreter", None)
+    if fn is None:
+        return False
+    fn.argtypes, fn.restype = [], None
+    fn()
+    return True
+
+
+__all__ = ["FmuInstance", "LoadedFmu", "FmuCallError", "builtin_fmu", "build_cache_dir", "fmi2FMUstate",
+           "release_pythonfmu_guard"]
