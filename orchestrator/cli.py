@@ -58,9 +58,11 @@ def console_main() -> None:
     """Entry point of the ``frb-cosim`` script.
 
     When FMUs were loaded into this process, the interpreter's own finalization is skipped
-    after everything is written and flushed: with PythonFMU 0.7.0 (and numba) it can abort
-    with "corrupted double-linked list" at exit (PythonFMU issue #228), which would turn a
-    finished run into exit code 134.  Results files are closed before this point."""
+    after everything is written and flushed. Our FMUs exit cleanly (their PythonFMU binary is
+    mended, fmu_export/pythonfmu_exit_fix.py) and the master releases the interpreter guard of
+    any PythonFMU FMU it frees (fmu_runner.release_pythonfmu_guard), but a system may name
+    FMUs from other tools, whose finalizers can still abort a finished run at exit.  Results
+    files are closed before this point."""
     code = main()
     if "fmpy.fmi2" in sys.modules:
         import os

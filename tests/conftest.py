@@ -1,11 +1,11 @@
 """Session-wide test settings.
 
-Fast exit: many tests load pythonfmu FMUs into the pytest process.  With PythonFMU 0.7.0 the
-interpreter's finalization after that can abort with "corrupted double-linked list" (PythonFMU
-issue #228; measured here, rare since the scipy.linalg preload of the FMU bootstrap), which
-would turn a green run into exit code 134.  Once pytest has written every report, the process
-exits with pytest's own status without that finalization.  FRB_COSIM_NO_FAST_EXIT=1 turns
-this off.
+Fast exit: many tests load FMUs into the pytest process, among them PythonFMU FMUs built with
+plain ``pythonfmu build`` (test_cosim_run's structure FMU), whose binary keeps PythonFMU 0.7.0's
+use-after-free at exit (orchestrator/fmu_export/pythonfmu_exit_fix.py; our own FMUs carry the
+mended binary).  It can abort with "corrupted double-linked list", which would turn a green run
+into exit code 134.  Once pytest has written every report, the process exits with pytest's own
+status without running the finalizers.  FRB_COSIM_NO_FAST_EXIT=1 turns this off.
 """
 import os
 import sys

@@ -285,9 +285,9 @@ def test_readme_standalone_command_gives_the_core_forces(tmp_path, tmp_path_fact
            "--output-variables", "journal.Fx", "journal.Fy", "ring.omega"]
     p = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=300,
                        env=dict(os.environ, FRB_COSIM_FMU_CACHE=str(fmu_cache_env)))
-    # judged by the file written: the process may abort at exit (PythonFMU #228, exit 134)
+    # a clean exit: the FMU's PythonFMU binary is mended (orchestrator/fmu_export/pythonfmu_exit_fix.py)
     assert (tmp_path / "forces.csv").is_file(), p.stdout + p.stderr
-    assert p.returncode == 0 or "corrupted" in p.stderr, p.stdout + p.stderr
+    assert p.returncode == 0, p.stdout + p.stderr
     res = np.genfromtxt(tmp_path / "forces.csv", delimiter=",", names=True, deletechars="")
     assert res.dtype.names == ("time", "journal.Fx", "journal.Fy", "ring.omega")
     np.testing.assert_allclose(res["time"], t, rtol=0, atol=1e-15)

@@ -142,7 +142,7 @@ RUNNER = textwrap.dedent(r"""
     np.savez(spec["out"], **out)
     print(json.dumps({"wall": wall}))
     sys.stdout.flush()
-    os._exit(0)  # PythonFMU 0.7.0 can abort in the interpreter's finalization (pythonfmu #228)
+    os._exit(0)  # skip the finalizers: libcosim's teardown at exit is not what this test checks
 """)
 
 

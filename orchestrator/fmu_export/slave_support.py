@@ -322,21 +322,6 @@ def stable_import(resources: str, package: str, content_hash: str):
     return _import_package_from(resources, package), "resources"
 
 
-def _preload_native_libraries() -> None:
-    """Import scipy.linalg before any vendored numba kernel is loaded from numba's cache.
-
-    Measured with PythonFMU 0.7.0, numba 0.68 and scipy 1.17 under fmpy: when the first import of
-    scipy.linalg (its bundled libgfortran/OpenBLAS) happens inside numba's loading of a *cached*
-    kernel within an FMU call, the heap is corrupted and the host aborts at exit ("corrupted
-    double-linked list" in libgfortran's finalizer) in about half of the runs. Importing
-    scipy.linalg first avoided it in every run (see docs/fmu_export.md).
-    """
-    try:
-        import scipy.linalg  # noqa: F401
-    except BaseException:  # scipy missing: the core will report what it lacks
-        pass
-
-
 def load_build_info(resources: str) -> Dict[str, Any]:
     with open(os.path.join(resources, BUILD_INFO_FILE), "r", encoding="utf-8") as f:
         return json.load(f)
@@ -350,7 +335,6 @@ def bootstrap(resources: str):
     """
     info = load_build_info(resources)
     package = info["primary_package"]
-    _preload_native_libraries()
     core, where = stable_import(resources, package, info["content_hash"])
     for other in info.get("core_packages", []):
         if other != package:

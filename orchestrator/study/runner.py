@@ -21,7 +21,7 @@ directory and the build cache must then be on a file system the workers share.
 
 Isolation: each task starts ``python -m orchestrator.study.single_run RUN_DIR`` and waits for it.
 The FMUs of a run are Python slaves in the interpreter of the process that loads them; a fresh
-process per run means a segfaulting or leaking FMU (pythonfmu can abort at exit, PythonFMU #228)
+process per run means a segfaulting or leaking FMU (a PythonFMU FMU built elsewhere can abort at exit, docs/fmu_export.md)
 takes down only that run, which is recorded as failed with its exit signal, while the dask
 worker carries on; no state (sys.modules of the slaves, numba dispatchers, memory) is carried
 from one run into the next; and a run can be killed on ``timeout_s``. The price is the start-up

@@ -4,8 +4,9 @@ Reads ``RUN_DIR/spec.json`` (written by :func:`orchestrator.study.runner.execute
 run's system (study file -> system file -> this run's values), co-simulates it into
 ``RUN_DIR/results.h5``, analyzes it into ``RUN_DIR/analysis.json`` (``runup_analysis.write_analysis``)
 and writes its record ``RUN_DIR/child_record.json`` last. The process then ends with ``os._exit``:
-with PythonFMU 0.7.0 the interpreter's own finalization after FMUs were loaded can abort
-(common.md, PythonFMU #228), and the record is what counts, not the exit code.
+PythonFMU FMUs not built by this project can abort the interpreter's finalization (a
+use-after-free in PythonFMU 0.7.0's exit finalizer, docs/fmu_export.md), and the record is what
+counts, not the exit code.
 """
 from __future__ import annotations
 
