@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import fnmatch
 import math
+import os
 import platform
 import sys
 import time as _time
@@ -38,40 +39,23 @@ import numba as nb
 import numpy as np
 from numba.typed import List as _NbList
 
+import fmu_bearing
+import fmu_rotor
 from fmu_bearing import ring_dynamics as rd
 from fmu_bearing.bearing_core import GATHER as _GATHER
 from fmu_bearing.bearing_core import OUTPUT_NAMES as BEARING_OUTPUTS
 from fmu_bearing.bearing_core import FloatingRingBearingCore
 from fmu_bearing.bearing_params import OUTPUTS as _BEARING_OUTPUT_SPECS
 from fmu_bearing.film_global import R_FX, R_FY, N_RES
+from fmu_bearing.numba_source_stamp import register_source_tree
 from fmu_rotor.fmu_interface import STATION_INPUTS as _ROTOR_STATION_INPUTS
 from fmu_rotor.newmark import rotor_outputs
 from orchestrator.results import ResultWriter
 
-#: The packing layout of fmu_bearing.ring_dynamics and film_global that this module's numba
-#: kernels were compiled for.  numba bakes such constants into its on-disk cache of this file,
-#: and that cache is keyed on this file alone: a change of the layout there alone would load
-#: stale kernels that read the wrong parameters (a Radau run that crawls, or wrong forces).  So
-#: the layout is written here as well and checked at import: a change there must be repeated
-#: here, which also renews this file's cache.
-_RD_LAYOUT = {"N_PARAM": 15, "OFF_GI": 15, "OFF_GO": 23, "OFF_SCALE": 31, "OFF_SLICE": 40,
-              "N_STATE": 9, "N_INPUTS": 18, "N_PACKED": 46, "N_RESULTS": 46, "SCRATCH_SIZE": 512,
-              "R_FX": 0, "R_FY": 1, "N_RES": 11}
-
-
-def _check_layout(now: dict) -> None:
-    """ImportError naming the constants of ``now`` that differ from :data:`_RD_LAYOUT`."""
-    changed = {k: (_RD_LAYOUT.get(k), now.get(k)) for k in set(now) | set(_RD_LAYOUT)
-               if _RD_LAYOUT.get(k) != now.get(k)}
-    if changed:
-        raise ImportError(
-            "orchestrator.reference: the bearing kernels' packing layout changed ("
-            + ", ".join(f"{k}: {a} -> {b}" for k, (a, b) in sorted(changed.items()))
-            + "); update _RD_LAYOUT in orchestrator/reference.py (its numba cache holds the old "
-              "constants)")
-
-
-_check_layout({k: getattr(rd, k, None) for k in _RD_LAYOUT})  # (rd re-exports film_global's R_*)
+# This module's kernels have fmu_bearing's and fmu_rotor's kernels and layout constants compiled
+# into them: their numba cache entries are stamped with all three sources (a change in any of
+# them recompiles these kernels instead of loading stale ones).
+register_source_tree(__file__, (os.path.dirname(fmu_bearing.__file__), os.path.dirname(fmu_rotor.__file__), __file__))
 
 ROTOR_FMU = "FlexibleRotor"
 BEARING_FMU = "FloatingRingBearing"

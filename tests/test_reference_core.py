@@ -278,16 +278,3 @@ def test_orbit_error_measures():
     shifted = orbit(lambda t: 1e-6 * (1 + t), 0.5)
     assert orbit_rms_error(ref, shifted, ("s",)) == pytest.approx(2 * np.sin(0.25), rel=1e-9)
     assert orbit_envelope_error(ref, shifted, ("s",), window=0.1) < 1e-12
-
-
-def test_reference_checks_the_bearing_layout_its_cache_was_built_for():
-    """numba caches reference.py's kernels with ring_dynamics' layout constants baked in, keyed
-    on reference.py alone; a layout changed only in ring_dynamics must stop the import."""
-    from orchestrator import reference as ref
-
-    now = dict(ref._RD_LAYOUT)
-    ref._check_layout(now)  # the current layout passes
-    n = now["N_PARAM"]
-    now["N_PARAM"] = n + 1
-    with pytest.raises(ImportError, match=f"N_PARAM: {n} -> {n + 1}"):
-        ref._check_layout(now)
