@@ -23,12 +23,12 @@ import os
 from typing import Iterable, Optional
 
 try:
-    from numba.core import caching as _caching
+    from numba.core.caching import CacheImpl as _CacheImpl
+    from numba.core.caching import _CacheLocator as _Base
 
-    _LOCATORS = _caching.CacheImpl._locator_classes
-    _Base = _caching._CacheLocator
+    _LOCATORS = _CacheImpl._locator_classes
 except (ImportError, AttributeError):  # another numba: no stamping
-    _caching = _LOCATORS = None
+    _LOCATORS = None
     _Base = object
 
 #: (owner path, is a directory, sources) registered in this process
