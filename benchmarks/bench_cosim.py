@@ -29,8 +29,8 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from orchestrator.master import resolve_fmu_paths, run_system  # noqa: E402
-from orchestrator.system_file import load_system_file  # noqa: E402
+from orchestrator.cosim.master import resolve_fmu_paths, run_system  # noqa: E402
+from orchestrator.cosim.system_file import load_system_file  # noqa: E402
 
 
 def main(argv=None) -> int:

@@ -18,10 +18,10 @@ import time
 import numba as nb
 import numpy as np
 
-from fmu_bearing.film_table import FIELDS, default_table, eval_slice
-from fmu_bearing.reynolds_grid import GridSpec
-from fmu_bearing.reynolds_solver import solve_film
-from fmu_bearing.table_build import TableSpec, build_table, solve_row
+from fmu_bearing.film.table import FIELDS, default_table, eval_slice
+from fmu_bearing.film.reynolds_grid import GridSpec
+from fmu_bearing.film.reynolds_solver import solve_film
+from fmu_bearing.film.table_build import TableSpec, build_table, solve_row
 
 
 @nb.njit(cache=True)
@@ -67,7 +67,7 @@ def bench_eval(n: int = 1_000_000) -> None:
 
 def bench_build_estimate() -> None:
     spec = TableSpec()
-    from fmu_bearing.film_table import alpha_nodes, eps_nodes
+    from fmu_bearing.film.table import alpha_nodes, eps_nodes
     alphas = alpha_nodes(spec.n_alpha)
     eps = eps_nodes(spec.n_eps, spec.eps_max)
     sample = [(b, e) for b in spec.b_over_d[::4] for e in eps[::8]]

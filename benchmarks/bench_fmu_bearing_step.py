@@ -154,7 +154,7 @@ class CoreSubject:
     the share of the core's Python bookkeeping."""
 
     def __init__(self, kernel_only=False):
-        from fmu_bearing import ring_dynamics as rd
+        from fmu_bearing.ring import dynamics as rd
         from fmu_bearing.bearing_core import GATHER, FloatingRingBearingCore
 
         self.core = core = FloatingRingBearingCore()
@@ -198,7 +198,7 @@ def main(argv=None):
     with tempfile.TemporaryDirectory() as d:
         fmu = args.fmu
         if fmu is None:
-            from orchestrator.fmu_export import build_registered
+            from orchestrator.fmi import build_registered
             fmu = str(build_registered("bearing", d))
         with zipfile.ZipFile(fmu) as z:
             info = json.loads(z.read("resources/frb_build_info.json"))

@@ -126,7 +126,7 @@ def main(argv=None):
     with tempfile.TemporaryDirectory() as d:
         fmu = args.fmu
         if fmu is None:
-            from orchestrator.fmu_export import build_registered
+            from orchestrator.fmi import build_registered
             fmu = str(build_registered("rotor", d))
         for n_modes, label in ((0, "full FE model"), (8, "Craig-Bampton, 8 modes")):
             med, n_in, n_out = rotor_case(fmu, n_modes, args.steps)

@@ -78,7 +78,7 @@ def _system_text(film_model="short", end_hz=2000.0, start_hz=0.0, ramp_time=10.0
 
 
 def _load(text):
-    from orchestrator.system_file import load_system_text
+    from orchestrator.cosim.system_file import load_system_text
 
     return load_system_text(text, name=str(EXAMPLE), base_dir=EXAMPLE.parent)
 
@@ -127,8 +127,8 @@ def _baseline_array(t_b, z_b):
 
 def comparison(stop_time, skip_cosim=False, skip_baseline=False, skip_lsoda=False, cosim_steps=(1e-5,),
                baseline_rtols=()):
-    from orchestrator.reference import orbit_envelope_error, orbit_rms_error, run_reference
-    from orchestrator.results import load_results
+    from orchestrator.reference.monolithic import orbit_envelope_error, orbit_rms_error, run_reference
+    from orchestrator.cosim.results import load_results
 
     print(f"system: {EXAMPLE.name}, film_model = short, run-up 0 -> 2000 Hz in 10 s, "
           f"simulated {stop_time:g} s, output every 50 us", flush=True)
@@ -151,7 +151,7 @@ def comparison(stop_time, skip_cosim=False, skip_baseline=False, skip_lsoda=Fals
         print(f"  reference run_reference({method}, rtol=atol={tol:g}): {s.wall_time:8.1f} s wall "
               f"({s.status}; {s.n_steps} steps, {s.n_rhs} f-evaluations, {s.n_jac} Jacobians)", flush=True)
     if not skip_cosim:
-        from orchestrator.master import run_system
+        from orchestrator.cosim.master import run_system
 
         run_system(d, tmp / "warm_cosim", stop_time=1e-4, progress=False)
         ref = load_results(tmp / "ref_Radau")
@@ -202,9 +202,9 @@ def comparison(stop_time, skip_cosim=False, skip_baseline=False, skip_lsoda=Fals
 
 def convergence(speeds_hz, stop_time, steps, film_model="finite", turbocharger=False,
                 rotor_substeps=None, drift_residual=True):
-    from orchestrator.master import run_system
-    from orchestrator.reference import orbit_rms_error, run_reference
-    from orchestrator.results import load_results
+    from orchestrator.cosim.master import run_system
+    from orchestrator.reference.monolithic import orbit_rms_error, run_reference
+    from orchestrator.cosim.results import load_results
 
     tmp = Path(tempfile.mkdtemp(prefix="bench_reference_conv_"))
     what = "default turbocharger" if turbocharger else f"Laval FRB ({film_model} films)"
@@ -218,7 +218,7 @@ def convergence(speeds_hz, stop_time, steps, film_model="finite", turbocharger=F
     print("  speed [Hz] | " + " | ".join(f"H = {h * 1e6:g} us" for h in steps) + " | observed orders")
     for hz in speeds_hz:
         if turbocharger:
-            from orchestrator.system_file import load_system_text
+            from orchestrator.cosim.system_file import load_system_text
 
             d = load_system_text(_turbocharger_text(hz, stop_time), name=str(TURBOCHARGER),
                                  base_dir=TURBOCHARGER.parent)

@@ -6,7 +6,7 @@ prediction missed e = F_new - F_pred at the step end, so the rotor's trapezoidal
 force off by e/2. The correction adds c e/2 to the force the rotor gets at the next step (c = 0:
 the product's coupling; c = 1: the missed impulse paid back one step late; c = 2: the same plus
 the trend). Gauss-Seidel here is a plain loop over RotorCore and FloatingRingBearingCore (no FMI),
-the same cores and coupling as the FMUs under orchestrator.master.
+the same cores and coupling as the FMUs under orchestrator.cosim.master.
 
 System: examples/laval_rotor_frb.toml at a fixed speed from rest, 20 ms; the error is the journal
 orbit RMS difference to the same loop at H = 1.25 us (c = 0), over the orbit RMS.
@@ -34,7 +34,7 @@ from fmu_bearing.bearing_core import OUTPUT_NAMES, FloatingRingBearingCore  # no
 from fmu_rotor.rotor_core import RotorCore  # noqa: E402
 from fmu_rotor.rotor_file import DEFAULT_ROTOR_FILE, load_rotor_file  # noqa: E402
 from fmu_rotor.speed import RunUpProfile  # noqa: E402
-from orchestrator.system_file import LINEARIZATION, load_system_file  # noqa: E402
+from orchestrator.cosim.system_file import LINEARIZATION, load_system_file  # noqa: E402
 
 COUPLING = ["journal.Fx", "journal.Fy"] + [bv for bv, _ in LINEARIZATION]
 IDX = [OUTPUT_NAMES.index(n) for n in COUPLING]

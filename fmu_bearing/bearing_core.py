@@ -15,11 +15,11 @@ import math
 import numpy as np
 
 from .bearing_params import OUTPUTS, PARAMETERS, film_viscosities, validate_parameters
-from .film_global import (G_B, G_C, G_D, G_DC, G_EPS_C, G_ETA, G_KC, G_MU, MODEL_FINITE,
+from .film.global_forces import (G_B, G_C, G_D, G_DC, G_EPS_C, G_ETA, G_KC, G_MU, MODEL_FINITE,
                           MODEL_SHORT, N_RES, R_CONTACT, R_EPS, R_FX, R_FY, R_HMIN,
                           R_OMEGA_EFF, R_PMAX, R_TJ)
-from . import ring_dynamics as rd
-from .film_table import FIELDS, default_table
+from .ring import dynamics as rd
+from .film.table import FIELDS, default_table
 
 OUTPUT_NAMES = tuple(s.name for s in OUTPUTS)
 _OUT_INDEX = {n: i for i, n in enumerate(OUTPUT_NAMES)}

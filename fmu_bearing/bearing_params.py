@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .viscosity import vogel_viscosity
+from .film.viscosity import vogel_viscosity
 
 
 @dataclass(frozen=True)

@@ -1,35 +1,31 @@
 """The FloatingRingBearing FMU interface, derived from the one declaration in bearing_params.
 
-:func:`variables` turns :data:`bearing_params.PARAMETERS`, ``INPUTS`` and ``OUTPUTS`` into FMI
-variables (parameters, then inputs, then outputs: the slave relies on that order).  This module
-is vendored into the FMU with the bearing core.
+:func:`variables` turns :data:`bearing_params.PARAMETERS`, ``INPUTS`` and ``OUTPUTS`` into the
+FMU's variables as plain data (dicts with the fields of ``orchestrator.fmi.Variable``: name,
+causality, variability, type, unit, start, description, display_unit), parameters, then inputs,
+then outputs (the adapter relies on that order). This module is vendored into the FMU with the
+bearing core and imports nothing outside this package.
 """
 from __future__ import annotations
-
-try:  # inside a built FMU, build_fmu ships the declaration module next to this file
-    from ._fmu_support import Variable
-except ModuleNotFoundError as _exc:  # in the repository: the one definition in orchestrator
-    if _exc.name != f"{__package__}._fmu_support":
-        raise
-    from orchestrator.fmu_export.slave_support import Variable
 
 from .bearing_params import INPUTS, OUTPUTS, PARAMETERS
 
 MODEL_IDENTIFIER = "FloatingRingBearing"
+#: the FMU's adapter class in this package (``module:Class``)
+SLAVE_ADAPTER = "fmu_slave:FloatingRingBearingSlave"
+
+
+def _variable(spec, causality: str, variability: str) -> dict:
+    return {"name": spec.name, "causality": causality, "variability": variability, "type": spec.type,
+            "unit": spec.unit, "start": spec.default, "description": spec.description,
+            "display_unit": spec.display_unit}
 
 
 def variables() -> list:
-    out = []
-    for s in PARAMETERS:
-        out.append(Variable(s.name, "parameter", "fixed", s.type, s.unit, s.default,
-                            s.description, display_unit=s.display_unit))
-    for s in INPUTS:
-        out.append(Variable(s.name, "input", "continuous", s.type, s.unit, s.default,
-                            s.description, display_unit=s.display_unit))
-    for s in OUTPUTS:
-        out.append(Variable(s.name, "output", "continuous" if s.type == "Real" else "discrete",
-                            s.type, s.unit, s.default, s.description, display_unit=s.display_unit))
-    return out
+    """The FMU's variables, as plain data, in value-reference order."""
+    return ([_variable(s, "parameter", "fixed") for s in PARAMETERS]
+            + [_variable(s, "input", "continuous") for s in INPUTS]
+            + [_variable(s, "output", "continuous" if s.type == "Real" else "discrete") for s in OUTPUTS])
 
 
 MODEL_DESCRIPTION_HTML = """
@@ -132,16 +128,15 @@ film on the diagonal of <code>journal.dF.._dv..</code>.</p>
 """
 
 
-def build_spec():
-    """Everything ``frb-cosim build`` needs for this FMU (build time only, in the repository)."""
+def build_definition() -> dict:
+    """Everything ``frb-cosim build`` needs for this FMU, as plain data (the fields of
+    ``orchestrator.fmi.FmuBuildSpec``; build time only, in the repository)."""
     from pathlib import Path
 
-    from orchestrator.fmu_export import FmuBuildSpec  # build-time only import
-
     here = Path(__file__).resolve().parent
-    return FmuBuildSpec(
+    return dict(
         model_identifier=MODEL_IDENTIFIER,
-        slave_template=here / "fmu_slave.py",
+        slave_adapter=SLAVE_ADAPTER,
         core_packages=(here,),
         variables=tuple(variables()),
         model_description_html=MODEL_DESCRIPTION_HTML,

@@ -1,38 +1,33 @@
-"""FloatingRingBearing FMU slave: a thin FMI adapter over bearing_core.FloatingRingBearingCore.
+"""FloatingRingBearing FMU adapter: the FMI side of :class:`.bearing_core.FloatingRingBearingCore`.
 
-This file is the slave template that ``frb-cosim build`` hands to
-``orchestrator.fmu_export.build_fmu``; inside the FMU it runs under a unique module name and
-never imports this project: the bearing core (with its film table), fmu_interface and the
-support module are vendored under a unique package name and imported through the support
-module's stable cache.  Module level must never raise: failures are reported by a stand-in.
+A mixin of ``fmu_*`` hooks that ``orchestrator.fmi`` puts on top of its safe pythonfmu slave
+base (``FmuSlaveBase``) to make the FMU's class; it imports only this package (relatively), so
+that it runs vendored inside the FMU under another package name. Errors are raised as
+``self.FmuError`` (reported to the host as fmi2Error with the message).
 """
-# build_fmu puts orchestrator/fmu_export/slave_header.py in front of this template: it defines
-# _support, _core_package, _build_info and the base class _Base (or a stand-in reporting why
-# the vendored core could not be loaded).
+from . import bearing_core, bearing_params, fmu_interface
 
-class FloatingRingBearing(_Base):
-    """FMI 2.0 co-simulation slave of the floating ring bearing (see documentation/index.html)."""
+
+class FloatingRingBearingSlave:
+    """FMI 2.0 co-simulation adapter of the floating ring bearing (see documentation/index.html)."""
 
     description = "Full-floating ring bearing (frb-cosim)"
 
     def fmu_declare(self):
-        import importlib
-
-        pkg = _core_package.__name__
-        self._iface = importlib.import_module(pkg + ".fmu_interface")
-        self._params_mod = importlib.import_module(pkg + ".bearing_params")
-        self._core_mod = importlib.import_module(pkg + ".bearing_core")
+        self._iface = fmu_interface
+        self._params_mod = bearing_params
+        self._core_mod = bearing_core
         self.core = None
         self._core_key = None
         decl = self._iface.variables()
-        names = [v.name for v in decl]
+        names = [v["name"] for v in decl]
         self._p_names = [s.name for s in self._params_mod.PARAMETERS]
         self._in0 = names.index("journal.x")
         self._h0 = names.index("housing.x")
         motion = [f"{body}.{q}" for body, qs in (("journal", ("x", "y", "vx", "vy", "omega")),
                                                  ("housing", ("x", "y", "vx", "vy"))) for q in qs]
         if names[self._in0:self._in0 + 9] != motion:  # read as one slice in fmu_step
-            raise _support.FmuError(f"the inputs {motion} must be declared contiguously, in this order")
+            raise self.FmuError(f"the inputs {motion} must be declared contiguously, in this order")
         self._t_oil = names.index("oil.T")
         self._out0 = names.index(self._params_mod.OUTPUTS[0].name)
         self._out1 = self._out0 + len(self._params_mod.OUTPUTS)
@@ -46,7 +41,7 @@ class FloatingRingBearing(_Base):
         try:
             self.core = self._core_mod.FloatingRingBearingCore(params)
         except (ValueError, ArithmeticError) as exc:
-            raise _support.FmuError(str(exc)) from None
+            raise self.FmuError(str(exc)) from None
         self._core_key = key
         self._u = np.zeros(9)  # journal (x, y, vx, vy, omega) and housing (x, y, vx, vy) inputs
         self._j = self._u[0:5]
@@ -70,7 +65,7 @@ class FloatingRingBearing(_Base):
         try:
             set_viscosity(t_oil)
         except (ValueError, ArithmeticError) as exc:
-            raise _support.FmuError(f"oil.T = {t_oil!r} K: no viscosity from the Vogel law "
+            raise self.FmuError(f"oil.T = {t_oil!r} K: no viscosity from the Vogel law "
                                     f"(oil.vogel_a/b/c): {exc}") from None
 
     def _write_outputs(self, previous_contact):
@@ -86,7 +81,7 @@ class FloatingRingBearing(_Base):
                     self.log(f"{film} film contact: eccentricity ratio "
                              f"{vals[self.refs[film + '.eps']]:.4f} above contact.eps = "
                              f"{self.core.p['contact.eps']} at t = {self.core.time:.6g} s",
-                             _support.Fmi2Status.warning)
+                             self.Fmi2Status.warning)
         else:
             vals[ci] = vals[co] = False
 
@@ -100,7 +95,7 @@ class FloatingRingBearing(_Base):
             self.core.reset(self.fmu_start_time, self._j, self._h,
                             vals[self._t_oil] if self._vogel else None)
         except (ValueError, ArithmeticError) as exc:
-            raise _support.FmuError(f"{exc} ({self._inputs_text()})") from None
+            raise self.FmuError(f"{exc} ({self._inputs_text()})") from None
         self._write_outputs((False, False))
 
     def fmu_step(self, current_time, step_size):
@@ -113,7 +108,7 @@ class FloatingRingBearing(_Base):
         try:
             self._step_packed(current_time, step_size, self._j, self._h)
         except (ValueError, ArithmeticError) as exc:
-            raise _support.FmuError(f"{exc} ({self._inputs_text()})") from None
+            raise self.FmuError(f"{exc} ({self._inputs_text()})") from None
         self._write_outputs(previous)
 
     def fmu_get_hidden_state(self):

@@ -4,7 +4,7 @@ numba's on-disk cache (``cache=True``) stamps each entry with the contents of th
 defines the kernel. A kernel that calls kernels or reads constants of other modules has their
 code and values compiled into it, so a change in those files alone leaves an entry that numba
 still loads: old constants or old callee code, and no error. (It happened here: a new layout
-constant in ring_dynamics.py, and the cached kernels of orchestrator/reference.py read wrong
+constant in ring_dynamics.py, and the cached kernels of orchestrator/reference/monolithic.py read wrong
 parameters.)
 
 :func:`register_source_tree` (owner, sources) makes every cached kernel defined under ``owner``

@@ -1,10 +1,10 @@
-"""The FlexibleRotor FMU interface: every variable declared once (issue 4, "FMU interface").
+"""The FlexibleRotor FMU interface: every variable declared once.
 
 :func:`variables` is the single source of truth for names, causality, variability, type, unit,
-description and start value. The FMU slave (fmu_rotor/fmu_slave.py) registers exactly this list
-with pythonfmu; the build writes units, descriptions and documentation/index.html from it; the
-tests read it. This module is vendored into the FMU with the rotor core, so it imports nothing
-from the project except (through the fallback below) the declaration type.
+description and start value, as plain data (dicts). The FMU's adapter (fmu_rotor/fmu_slave.py)
+declares exactly this list; the build writes units, descriptions and documentation/index.html
+from it; the tests read it. This module is vendored into the FMU with the rotor core, so it
+imports nothing outside this package.
 
 Station and probe names come from the rotor file, while FMI variables are fixed when the FMU is
 built: an FMU is therefore built for one set of station/probe names (those of the rotor file it
@@ -17,14 +17,9 @@ import re
 
 from .newmark import DEFAULT_MAX_SUBSTEP
 
-try:  # inside a built FMU, build_fmu ships the declaration module next to this file
-    from ._fmu_support import Variable
-except ModuleNotFoundError as _exc:  # in the repository: the one definition in orchestrator
-    if _exc.name != f"{__package__}._fmu_support":
-        raise
-    from orchestrator.fmu_export.slave_support import Variable
-
 MODEL_IDENTIFIER = "FlexibleRotor"
+#: the FMU's adapter class in this package (``module:Class``)
+SLAVE_ADAPTER = "fmu_slave:FlexibleRotorSlave"
 #: File name of the rotor file shipped in the FMU's resources/ (used when ``rotor_file`` is "").
 DEFAULT_ROTOR_RESOURCE = "rotor.toml"
 SPEED_SOURCES = ("profile", "input")
@@ -56,6 +51,12 @@ STATION_OUTPUTS = (
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 
 
+def _variable(name, causality, variability, type_, unit, start, description, display_unit=None) -> dict:
+    """One variable as plain data (the fields of ``orchestrator.fmi.Variable``)."""
+    return {"name": name, "causality": causality, "variability": variability, "type": type_,
+            "unit": unit, "start": start, "description": description, "display_unit": display_unit}
+
+
 def variables(station_names, probe_names, speed) -> list:
     """The FMU's variables for the given stations, probes and default run-up profile.
 
@@ -69,7 +70,7 @@ def variables(station_names, probe_names, speed) -> list:
     for n in list(station_names) + list(probe_names):
         if not _NAME.match(n):
             raise ValueError(f"station/probe name {n!r} is not a valid FMI name part")
-    V = Variable
+    V = _variable
     out = [
         V("rotor_file", "parameter", "fixed", "String", None, "",
           f"rotor definition file (TOML); empty = the file shipped in the FMU (resources/{DEFAULT_ROTOR_RESOURCE}). "
@@ -169,15 +170,14 @@ FloatingRingBearing (compressor side)         FlexibleRotor
 """
 
 
-def build_spec(rotor_file=None):
-    """Everything ``frb-cosim build`` needs for this FMU (build time only, in the repository).
+def build_definition(rotor_file=None) -> dict:
+    """Everything ``frb-cosim build`` needs for this FMU, as plain data (the fields of
+    ``orchestrator.fmi.FmuBuildSpec``; build time only, in the repository).
 
     ``rotor_file``: the rotor file to ship as default and to take station/probe names from;
     ``None`` = the project's default turbocharger.
     """
     from pathlib import Path
-
-    from orchestrator.fmu_export import FmuBuildSpec  # build-time only import
 
     from .rotor_file import DEFAULT_ROTOR_FILE, load_rotor_file
 
@@ -187,9 +187,9 @@ def build_spec(rotor_file=None):
     decl = variables(**opts)
     here = Path(__file__).resolve().parent
     title = definition.title or path.name
-    return FmuBuildSpec(
+    return dict(
         model_identifier=MODEL_IDENTIFIER,
-        slave_template=here / "fmu_slave.py",
+        slave_adapter=SLAVE_ADAPTER,
         core_packages=(here,),
         variables=tuple(decl),
         model_description_html=MODEL_DESCRIPTION_HTML

@@ -1,38 +1,34 @@
-"""FlexibleRotor FMU slave: a thin FMI adapter over :class:`fmu_rotor.rotor_core.RotorCore`.
+"""FlexibleRotor FMU adapter: the FMI side of :class:`.rotor_core.RotorCore`.
 
-This file is the slave *template* that ``frb-cosim build`` hands to
-``orchestrator.fmu_export.build_fmu``; inside the FMU it runs as
-``resources/FlexibleRotor_<hash>.py``. It never imports this project: the rotor core, this
-package's fmu_interface and the support module are vendored under a unique package name listed
-in ``resources/frb_build_info.json`` and imported through the support module's stable cache.
-
-Module level must never raise (pythonfmu would crash the host): the bootstrap catches
-everything, and on failure the class derives from a stand-in that only reports the error.
-The variables are those of ``fmu_interface.variables`` (the one declaration).
+A mixin of ``fmu_*`` hooks that ``orchestrator.fmi`` puts on top of its safe pythonfmu slave
+base (``FmuSlaveBase``) to make the FMU's class; it imports only this package (relatively) and
+numpy, so that it runs vendored inside the FMU under another package name. The variables are
+those of :func:`.fmu_interface.variables` (the one declaration); the station and probe names
+come from the build info the FMU was built with (``self.build_info``).
 """
-# build_fmu puts orchestrator/fmu_export/slave_header.py in front of this template: it defines
-# _support, _core_package, _build_info and the base class _Base (or a stand-in reporting why
-# the vendored core could not be loaded).
+import math
+import os
 
-class FlexibleRotor(_Base):
-    """FMI 2.0 co-simulation slave of the flexible rotor (see documentation/index.html)."""
+import numpy as np
+
+from . import fmu_interface, rotor_core as rotor_core_mod, rotor_file as rotor_file_mod, speed as speed_mod
+
+
+class FlexibleRotorSlave:
+    """FMI 2.0 co-simulation adapter of the flexible rotor (see documentation/index.html)."""
 
     description = "Flexible Timoshenko FE rotor (frb-cosim)"
 
     # ------------------------------------------------------------------ declaration
     def fmu_declare(self):
-        import importlib
-
-        pkg = _core_package.__name__
-        self._iface = importlib.import_module(pkg + ".fmu_interface")
-        self._opts = _build_info["options"]["interface"]
-        self._default_rotor = _build_info["options"]["default_rotor_resource"]
-        self._pkg = pkg
+        self._iface = fmu_interface
+        self._opts = self.build_info["options"]["interface"]
+        self._default_rotor = self.build_info["options"]["default_rotor_resource"]
         self.core = None
         self._core_key = None
         decl = self._iface.variables(**self._opts)
         n_st = len(self._opts["station_names"])
-        names = [v.name for v in decl]
+        names = [v["name"] for v in decl]
         # contiguous blocks, guaranteed by the declaration order (checked here, not assumed)
         st0 = self._opts["station_names"][0]
         self._in0 = names.index(f"{st0}.Fx")
@@ -54,16 +50,8 @@ class FlexibleRotor(_Base):
         )
 
     def _build_core(self, key):
-        import importlib
-        import os
-
-        FmuError = _support.FmuError
-        rotor_file_mod = importlib.import_module(self._pkg + ".rotor_file")
-        rotor_core_mod = importlib.import_module(self._pkg + ".rotor_core")
-        speed_mod = importlib.import_module(self._pkg + ".speed")
-        import math
-
-        self._np = importlib.import_module("numpy")
+        FmuError = self.FmuError
+        self._np = np
         self._isfinite = math.isfinite
 
         rotor_file, source, w0, w1, ramp, ts, scale, n_modes, max_substep = key
@@ -123,7 +111,7 @@ class FlexibleRotor(_Base):
         out = (core.station_motion().ravel().tolist() + [core.omega, core.phi]
                + core.probe_displacements().ravel().tolist())
         if not all(map(self._isfinite, out)):
-            raise _support.FmuError("the rotor state became non-finite; outputs keep their last values")
+            raise self.FmuError("the rotor state became non-finite; outputs keep their last values")
         self.values[self._out0:self._out1] = out
 
     #: Step sizes within this relative distance of the previous one are taken as equal to it.

@@ -2,7 +2,7 @@
 
 Fast exit: many tests load FMUs into the pytest process, among them PythonFMU FMUs built with
 plain ``pythonfmu build`` (test_cosim_run's structure FMU), whose binary keeps PythonFMU 0.7.0's
-use-after-free at exit (orchestrator/fmu_export/pythonfmu_exit_fix.py; our own FMUs carry the
+use-after-free at exit (orchestrator/fmi/pythonfmu_exit_fix.py; our own FMUs carry the
 mended binary).  It can abort with "corrupted double-linked list", which would turn a green run
 into exit code 134.  Once pytest has written every report, the process exits with pytest's own
 status without running the finalizers.  FRB_COSIM_NO_FAST_EXIT=1 turns this off.

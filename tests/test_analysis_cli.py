@@ -21,9 +21,9 @@ import pytest
 pytest.importorskip("fmpy")
 pytest.importorskip("h5py")
 
-from orchestrator.cli import main  # noqa: E402
-from orchestrator.results import load_results  # noqa: E402
-from orchestrator import runup_analysis as ra  # noqa: E402
+from orchestrator.cli.main import main  # noqa: E402
+from orchestrator.cosim.results import load_results  # noqa: E402
+from orchestrator.analysis import runup as ra  # noqa: E402
 
 from test_runup_analysis import base_channels, runup, write_synthetic  # noqa: E402
 

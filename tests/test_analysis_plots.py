@@ -1,4 +1,4 @@
-"""Analysis plots (orchestrator.analysis_plots): spectra scaled right, every plot written as PNG
+"""Analysis plots (orchestrator.analysis.analysis_plots): spectra scaled right, every plot written as PNG
 and PDF, plots of channels that were not recorded skipped, bad channel names rejected."""
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from orchestrator import analysis_plots as ap
-from orchestrator import runup_analysis as ra
+from orchestrator.analysis import analysis_plots as ap
+from orchestrator.analysis import runup as ra
 
 from test_runup_analysis import add_whirl, base_channels, runup, write_synthetic
 

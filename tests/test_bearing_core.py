@@ -6,8 +6,8 @@ import pytest
 
 from fmu_bearing.bearing_core import BearingError, FloatingRingBearingCore, OUTPUT_NAMES
 from fmu_bearing.bearing_params import PARAMETER_DEFAULTS as P0
-from fmu_bearing.design_chart import chart_point
-from fmu_bearing.viscosity import vogel_viscosity
+from fmu_bearing.film.design_chart import chart_point
+from fmu_bearing.film.viscosity import vogel_viscosity
 
 W = 16000.0  # rad/s, about 153 000 rpm
 
@@ -313,7 +313,7 @@ def test_rigid_mount_step_linearization_matches_the_generic_one(model):
     forward differences of the whole right-hand side (20 film evaluations): same Z, drift and
     ring Jacobian within the finite-difference error (measured 3e-5 to 1.5e-4 of the largest
     entry, finite film)."""
-    import fmu_bearing.ring_dynamics as rd
+    import fmu_bearing.ring.dynamics as rd
 
     core, _j, _t = _whirl_state("step")
     if model == "short":

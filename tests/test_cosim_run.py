@@ -23,9 +23,9 @@ import pytest
 h5py = pytest.importorskip("h5py")
 fmpy = pytest.importorskip("fmpy")
 
-from orchestrator.master import run_system  # noqa: E402
-from orchestrator.results import export_csv, load_results, read_info  # noqa: E402
-from orchestrator.system_file import load_system_file, load_system_text  # noqa: E402
+from orchestrator.cosim.master import run_system  # noqa: E402
+from orchestrator.cosim.results import export_csv, load_results, read_info  # noqa: E402
+from orchestrator.cosim.system_file import load_system_file, load_system_text  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 LAVAL = REPO / "examples" / "laval_rotor_frb.toml"
@@ -163,7 +163,7 @@ def test_results_work_with_fmpy_plot_result_and_csv(gs_run, tmp_path):
 
 
 def test_result_writer_streams_in_chunks(tmp_path):
-    from orchestrator.results import ResultWriter
+    from orchestrator.cosim.results import ResultWriter
 
     w = ResultWriter(tmp_path, [("a.x", "m"), ("b.flag", "", "Boolean")], {"k": 1}, "txt", chunk_rows=7)
     for i in range(20):
@@ -182,7 +182,7 @@ def test_result_writer_memory_does_not_grow_with_the_run_length(tmp_path):
     script = textwrap.dedent("""
         import resource, sys
         import numpy as np
-        from orchestrator.results import ResultWriter
+        from orchestrator.cosim.results import ResultWriter
         r0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
         w = ResultWriter(sys.argv[2], [(f"c{i}.x", "m") for i in range(31)], {}, "")
         v = np.zeros(31)
@@ -395,7 +395,7 @@ def test_sigint_interrupts_the_cli_run_and_closes_the_results(env, laval, tmp_pa
     import threading
 
     out = tmp_path / "out"
-    proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run", str(LAVAL), "--stop-time", "5",
+    proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli.main", "run", str(LAVAL), "--stop-time", "5",
                              "--out", str(out), "--no-plots"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             env=dict(os.environ, **env), cwd=tmp_path)
@@ -430,7 +430,7 @@ def test_sigint_interrupts_the_cli_run_and_closes_the_results(env, laval, tmp_pa
 
 
 def test_cli_run_and_export(env, tmp_path, capsys):
-    from orchestrator.cli import main
+    from orchestrator.cli.main import main
 
     out = tmp_path / "run"
     assert main(["run", str(LAVAL), "--stop-time", "0.004", "--out", str(out), "--no-progress"]) == 0

@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-from orchestrator.system_file import (DEFAULT_SYSTEM_FILE, LINEARIZATION, load_system_file,
+from orchestrator.cosim.system_file import (DEFAULT_SYSTEM_FILE, LINEARIZATION, load_system_file,
                                       load_system_text)
 
 REPO = Path(__file__).resolve().parents[1]

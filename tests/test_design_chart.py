@@ -6,9 +6,9 @@ import sys
 
 import pytest
 
-from fmu_bearing.reference_charts import RAIMONDI_BOYD
-from fmu_bearing.design_chart import chart_point
-from orchestrator.cli import main
+from fmu_bearing.film.reference_charts import RAIMONDI_BOYD
+from fmu_bearing.film.design_chart import chart_point
+from orchestrator.cli.main import main
 
 
 @pytest.mark.parametrize("b_over_d,eps,s_ref,f_ref", RAIMONDI_BOYD)
@@ -64,7 +64,7 @@ def test_chart_bad_input_is_a_clear_error(capsys):
 
 
 def test_console_script_entry_point():
-    res = subprocess.run([sys.executable, "-m", "orchestrator.cli", "chart", "--eps", "0.5",
+    res = subprocess.run([sys.executable, "-m", "orchestrator.cli.main", "chart", "--eps", "0.5",
                           "--format", "json"], capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr
     assert json.loads(res.stdout)[0]["eps"] == 0.5

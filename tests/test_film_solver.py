@@ -5,10 +5,10 @@ import numpy as np
 import pytest
 
 from film_references import long_bearing_full_film, reference_lcp_forces
-from fmu_bearing.film_kinematics import squeeze_velocity_and_angle
-from fmu_bearing.reynolds_grid import GridSpec
-from fmu_bearing.reynolds_solver import solve_film
-from fmu_bearing.short_bearing import short_bearing_coefficients
+from fmu_bearing.film.kinematics import squeeze_velocity_and_angle
+from fmu_bearing.film.reynolds_grid import GridSpec
+from fmu_bearing.film.reynolds_solver import solve_film
+from fmu_bearing.film.short_bearing import short_bearing_coefficients
 
 
 def _force(sol):

@@ -5,10 +5,10 @@ import numba as nb
 import numpy as np
 import pytest
 
-from fmu_bearing.film_table import (FIELDS, FORMAT_VERSION, FilmTable, default_table,
+from fmu_bearing.film.table import (FIELDS, FORMAT_VERSION, FilmTable, default_table,
                                     default_table_path, eval_slice)
-from fmu_bearing.reynolds_solver import solve_film
-from fmu_bearing.table_build import TableSpec, solve_row
+from fmu_bearing.film.reynolds_solver import solve_film
+from fmu_bearing.film.table_build import TableSpec, solve_row
 
 
 @pytest.fixture(scope="module")
@@ -133,7 +133,7 @@ def test_save_load_roundtrip_and_format_checks(tmp_path, table):
 
 
 def test_tables_build_command_writes_a_loadable_table(tmp_path, capsys):
-    from orchestrator.cli import main
+    from orchestrator.cli.main import main
 
     out = tmp_path / "small.npz"
     assert main(["tables", "build", "--out", str(out), "--workers", "2", "--n-eps", "4",

@@ -30,9 +30,10 @@ from hypothesis import strategies as st  # noqa: E402
 from fmu_helpers import CLEAN_PRELUDE, Inst, fmu_cache_env, run_clean  # noqa: E402,F401
 
 from fmu_bearing import fmu_interface  # noqa: E402
+from orchestrator.fmi.slave_support import as_variables  # noqa: E402
 from fmu_bearing.bearing_core import OUTPUT_NAMES, BearingError, FloatingRingBearingCore  # noqa: E402
 from fmu_bearing.bearing_params import OUTPUTS, PARAMETER_DEFAULTS as P0  # noqa: E402
-from orchestrator.fmu_export import build_registered  # noqa: E402
+from orchestrator.fmi import build_registered  # noqa: E402
 
 H = 1e-5
 W = 16000.0  # rad/s, about 153 000 rpm
@@ -118,7 +119,7 @@ def test_fmpy_validate_reports_no_problems(bearing_fmu):
 
 
 def test_model_description_is_the_declaration(md):
-    decl = fmu_interface.variables()
+    decl = as_variables(fmu_interface.variables())
     assert [v.name for v in md.modelVariables] == [v.name for v in decl]
     units = {u.name: u for u in md.unitDefinitions}
     for mv, v in zip(md.modelVariables, decl):
@@ -167,7 +168,8 @@ def test_fmu_ships_its_code_under_unique_names(bearing_fmu, md):
     pkg = info["primary_package"]
     assert pkg.startswith("frb_fmu_bearing_") and info["content_hash"] in pkg
     assert info["slave_module"].startswith("FloatingRingBearing_") and info["content_hash"] in info["slave_module"]
-    for f in ("_fmu_support.py", "bearing_core.py", "ring_dynamics.py", "film_global.py", "fmu_interface.py"):
+    for f in ("_fmu_support.py", "bearing_core.py", "ring/dynamics.py", "film/global_forces.py", "fmu_interface.py",
+              "fmu_slave.py"):
         assert f"resources/{pkg}/{f}" in names
     assert any(n.startswith(f"resources/{pkg}/data/") and n.endswith(".npz") for n in names)  # the film table
     assert not any("__pycache__" in n or n.endswith((".nbi", ".nbc")) for n in names)

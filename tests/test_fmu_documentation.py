@@ -40,7 +40,7 @@ fmpy = pytest.importorskip("fmpy")
 
 from fmu_helpers import Inst, fmu_cache_env  # noqa: E402,F401
 
-from orchestrator.fmu_export import build_registered  # noqa: E402
+from orchestrator.fmi import build_registered  # noqa: E402
 
 #: SI base-unit exponents of the unit symbols our names are made of.
 SYMBOLS = {
@@ -285,7 +285,7 @@ def test_readme_standalone_command_gives_the_core_forces(tmp_path, tmp_path_fact
            "--output-variables", "journal.Fx", "journal.Fy", "ring.omega"]
     p = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=300,
                        env=dict(os.environ, FRB_COSIM_FMU_CACHE=str(fmu_cache_env)))
-    # a clean exit: the FMU's PythonFMU binary is mended (orchestrator/fmu_export/pythonfmu_exit_fix.py)
+    # a clean exit: the FMU's PythonFMU binary is mended (orchestrator/fmi/pythonfmu_exit_fix.py)
     assert (tmp_path / "forces.csv").is_file(), p.stdout + p.stderr
     assert p.returncode == 0, p.stdout + p.stderr
     res = np.genfromtxt(tmp_path / "forces.csv", delimiter=",", names=True, deletechars="")

@@ -1,4 +1,4 @@
-"""orchestrator.fmu_export: declarations, build_fmu, vendoring, stable numba cache, safe slave.
+"""orchestrator.fmi: declarations, build_fmu, vendoring, stable numba cache, safe slave.
 
 Uses a toy FMU (a numba kernel in a throw-away core package) so that the infrastructure is
 tested independently of the physics: unit post-processing and fmpy validate, import from the
@@ -32,8 +32,8 @@ from fmpy.fmi2 import (  # noqa: E402
 )
 from fmpy.validation import validate_fmu  # noqa: E402
 
-from orchestrator.fmu_export import BuildError, Variable, build_fmu, postprocess_model_description  # noqa: E402
-from orchestrator.fmu_export.slave_support import UNITS, check_declaration  # noqa: E402
+from orchestrator.fmi import BuildError, Variable, build_fmu, postprocess_model_description  # noqa: E402
+from orchestrator.fmi.slave_support import UNITS, check_declaration  # noqa: E402
 
 from fmu_helpers import CLEAN_PRELUDE, run_clean  # noqa: E402
 
@@ -53,51 +53,46 @@ def scale(x):
 '''
 
 TOY_INTERFACE = '''
-try:
-    from ._fmu_support import Variable
-except ModuleNotFoundError as _exc:
-    if _exc.name != f"{__package__}._fmu_support":
-        raise
-    from orchestrator.fmu_export.slave_support import Variable
+def _v(name, causality, variability, type_, unit, start, description):
+    return {"name": name, "causality": causality, "variability": variability, "type": type_,
+            "unit": unit, "start": start, "description": description}
 
 
 def variables():
     return [
-        Variable("gain", "parameter", "fixed", "Real", "1", 1.0, "extra factor"),
-        Variable("u", "input", "continuous", "Real", "N", 0.0, "input force"),
-        Variable("y", "output", "continuous", "Real", "N.s", 0.0, "integral of GAIN*gain*u"),
-        Variable("count", "output", "discrete", "Integer", None, 0, "steps done"),
-        Variable("where", "output", "discrete", "String", None, "", "where the core was imported from"),
-        Variable("cache_hits", "output", "discrete", "Integer", None, 0, "numba cache hits of the kernel"),
-        Variable("even", "output", "discrete", "Boolean", None, True, "count is even"),
+        _v("gain", "parameter", "fixed", "Real", "1", 1.0, "extra factor"),
+        _v("u", "input", "continuous", "Real", "N", 0.0, "input force"),
+        _v("y", "output", "continuous", "Real", "N.s", 0.0, "integral of GAIN*gain*u"),
+        _v("count", "output", "discrete", "Integer", None, 0, "steps done"),
+        _v("where", "output", "discrete", "String", None, "", "where the core was imported from"),
+        _v("cache_hits", "output", "discrete", "Integer", None, 0, "numba cache hits of the kernel"),
+        _v("even", "output", "discrete", "Boolean", None, True, "count is even"),
     ]
 '''
 
 TOY_SLAVE = '''
-# build_fmu puts orchestrator/fmu_export/slave_header.py (the shared bootstrap) in front
+"""The toy FMU's adapter: a real module of the toy core package (relative imports only)."""
+from . import fmu_interface, kernel
 
-class ToySlave(_Base):
+
+class ToyAdapter:
     def fmu_declare(self):
-        import importlib
-        self._iface = importlib.import_module(_core_package.__name__ + ".fmu_interface")
-        return self._iface.variables()
+        return fmu_interface.variables()
 
     def fmu_initialize(self):
-        import importlib
-        self._k = importlib.import_module(_core_package.__name__ + ".kernel")
         if self.value("gain") == 13.0:
             raise ValueError("gain = 13 is refused by the toy core")
         self.acc = 0.0
         self.n = 0
-        self.set_value("where", _build_info["imported_from"])
+        self.set_value("where", self.build_info["imported_from"])
 
     def fmu_step(self, t, h):
-        self.acc += self._k.scale(self.value("u")) * self.value("gain") * h
+        self.acc += kernel.scale(self.value("u")) * self.value("gain") * h
         self.n += 1
         self.set_value("y", self.acc)
         self.set_value("count", self.n)
         self.set_value("even", self.n % 2 == 0)
-        self.set_value("cache_hits", int(sum(self._k.scale.stats.cache_hits.values())))
+        self.set_value("cache_hits", int(sum(kernel.scale.stats.cache_hits.values())))
 
     def fmu_get_hidden_state(self):
         return {"acc": self.acc, "n": self.n}
@@ -105,6 +100,7 @@ class ToySlave(_Base):
     def fmu_set_hidden_state(self, s):
         self.acc, self.n = s["acc"], s["n"]
 '''
+TOY_ADAPTER = "slave:ToyAdapter"
 
 
 def _toy_sources(root: Path, gain: float) -> tuple[Path, Path]:
@@ -113,12 +109,12 @@ def _toy_sources(root: Path, gain: float) -> tuple[Path, Path]:
     (pkg / "__init__.py").write_text('"""toy core"""\n')
     (pkg / "kernel.py").write_text(TOY_KERNEL.format(gain=gain))
     (pkg / "fmu_interface.py").write_text(TOY_INTERFACE)
-    (root / "toy_slave.py").write_text(TOY_SLAVE)
-    return pkg, root / "toy_slave.py"
+    (pkg / "slave.py").write_text(TOY_SLAVE)
+    return pkg, TOY_ADAPTER
 
 
 def _toy_variables(pkg: Path):
-    """The toy's declaration, imported as the build host does (falls back to orchestrator's Variable)."""
+    """The toy's declaration (plain data), imported as the build host does."""
     alias = f"toycore_for_tests_{abs(hash(str(pkg)))}"
     spec = importlib.util.spec_from_file_location(alias, pkg / "__init__.py", submodule_search_locations=[str(pkg)])
     mod = importlib.util.module_from_spec(spec)
@@ -376,7 +372,7 @@ def test_built_fmus_carry_the_mended_pythonfmu_binary(toy_fmus):
     the binary differs from PythonFMU's only in the 5 bytes of that tail jump."""
     import pythonfmu
 
-    from orchestrator.fmu_export.pythonfmu_exit_fix import patch_exit_finalizer
+    from orchestrator.fmi.pythonfmu_exit_fix import patch_exit_finalizer
 
     shipped = (Path(pythonfmu.__file__).parent / "resources/binaries/linux64/libpythonfmu-export.so").read_bytes()
     with zipfile.ZipFile(toy_fmus[5.0]) as z:
@@ -433,16 +429,20 @@ def test_damaged_fmu_reports_an_error_instead_of_crashing(toy_fmus, tmp_path):
 def test_build_errors_are_reported(tmp_path):
     pkg, slave = _toy_sources(tmp_path / "src", 1.0)
     decl = _toy_variables(pkg)
-    with pytest.raises(BuildError, match="no class Other"):
-        build_fmu("Other", slave, [pkg], tmp_path / "out", variables=decl)
+    with pytest.raises(BuildError, match="has no class Other"):
+        build_fmu("ToySlave", "slave:Other", [pkg], tmp_path / "out", variables=decl)
+    with pytest.raises(BuildError, match="not of the form"):
+        build_fmu("ToySlave", "slave.ToyAdapter", [pkg], tmp_path / "out", variables=decl)
+    with pytest.raises(BuildError, match="not found"):
+        build_fmu("ToySlave", "missing:ToyAdapter", [pkg], tmp_path / "out", variables=decl)
     extra = decl + [Variable("z", "output", "continuous", "Real", "m", 0.0, "not registered by the slave")]
     with pytest.raises(BuildError, match="missing \\['z'\\]"):
         build_fmu("ToySlave", slave, [pkg], tmp_path / "out", variables=extra)
-    (pkg / "fmu_interface.py").write_text(TOY_INTERFACE.replace('"gain", "parameter"', '"gain", "parameterx"'))
+    (pkg / "fmu_interface.py").write_text(TOY_INTERFACE.replace('"gain", "parameter",', '"gain", "parameterx",'))
     with pytest.raises(BuildError, match="fails to instantiate"):
         build_fmu("ToySlave", slave, [pkg], tmp_path / "out", variables=decl)
     # a vendored module that imports the project instead of using relative imports
-    (pkg / "fmu_interface.py").write_text("from orchestrator.fmu_export.slave_support import Variable\n"
+    (pkg / "fmu_interface.py").write_text("from orchestrator.fmi.slave_support import Variable\n"
                                           + TOY_INTERFACE)
     with pytest.raises(BuildError, match="does not ship"):
         build_fmu("ToySlave", slave, [pkg], tmp_path / "out", variables=decl)
@@ -451,7 +451,7 @@ def test_build_errors_are_reported(tmp_path):
 # ---------------------------------------------------------------------------------- CLI
 
 def test_build_cli(tmp_path, capsys):
-    from orchestrator.cli import main
+    from orchestrator.cli.main import main
 
     out = tmp_path / "dist"
     assert main(["build", "--out", str(out)]) == 0
@@ -474,7 +474,7 @@ def test_value_access_fast_paths_keep_the_checks():
     """FmuSlaveBase.set_real / get_real cache the value references a master passes each step
     (a contiguous block of Real inputs is one slice assignment, any Real list one getter); the
     results and the finite-value and type checks are those of the per-value path."""
-    from orchestrator.fmu_export.slave_support import FmuSlaveBase
+    from orchestrator.fmi.slave_support import FmuSlaveBase
 
     class Slave(FmuSlaveBase):
         def fmu_declare(self):

@@ -22,10 +22,11 @@ fmpy = pytest.importorskip("fmpy")
 from fmu_helpers import CLEAN_PRELUDE, Inst as _Inst, fmu_cache_env, run_clean  # noqa: E402,F401
 
 from fmu_rotor import fmu_interface  # noqa: E402
+from orchestrator.fmi.slave_support import as_variables  # noqa: E402
 from fmu_rotor.rotor_core import RotorCore  # noqa: E402
 from fmu_rotor.rotor_file import DEFAULT_ROTOR_FILE, load_rotor_file  # noqa: E402
 from fmu_rotor.speed import RunUpProfile  # noqa: E402
-from orchestrator.fmu_export import UNITS, build_registered  # noqa: E402
+from orchestrator.fmi import UNITS, build_registered  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 H = 1e-5
@@ -53,7 +54,7 @@ def unzipped(rotor_fmu):
 
 def _declared():
     d = load_rotor_file(DEFAULT_ROTOR_FILE)
-    return fmu_interface.variables(**fmu_interface.interface_options(d))
+    return as_variables(fmu_interface.variables(**fmu_interface.interface_options(d)))
 
 
 def Inst(md, unzipped, name, **kw):
@@ -380,7 +381,7 @@ def test_runs_without_the_project_installed(rotor_fmu, tmp_path):
 
 
 def test_build_cli_with_another_rotor_file(tmp_path):
-    from orchestrator.cli import main
+    from orchestrator.cli.main import main
 
     text = Path(DEFAULT_ROTOR_FILE).read_text()
     other = tmp_path / "three.toml"

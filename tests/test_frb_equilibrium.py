@@ -1,5 +1,5 @@
 """Static equilibrium and linearized film coefficients of the floating ring bearing
-(fmu_bearing.frb_equilibrium, frb_coefficients) against independent references:
+(fmu_bearing.static.equilibrium, frb_coefficients) against independent references:
 
 * the short-bearing (Ocvirk) closed forms of load capacity, attitude angle and the eight
   stiffness and damping coefficients, derived here by hand from the classic pi-film forces
@@ -16,10 +16,10 @@ import math
 import numpy as np
 import pytest
 
-from fmu_bearing.frb_coefficients import (analytic_coefficients, bearing_coefficients,
+from fmu_bearing.static.coefficients import (analytic_coefficients, bearing_coefficients,
                                           film_coefficients)
-from fmu_bearing.frb_equilibrium import FilmModel, bearing_equilibrium, concentric_speed_ratio
-from fmu_bearing.reference_charts import RAIMONDI_BOYD
+from fmu_bearing.static.equilibrium import FilmModel, bearing_equilibrium, concentric_speed_ratio
+from fmu_bearing.film.reference_charts import RAIMONDI_BOYD
 
 RPM = math.pi / 30.0
 PLAIN_SHORT = {"ring.fixed": True, "film_model": "short", "contact.eps": 0.99}

@@ -48,10 +48,10 @@ try:
 except (OSError, ImportError) as _exc:  # pragma: no cover - depends on the machine
     pytest.skip(f"libcosimpy cannot load its native library: {_exc}", allow_module_level=True)
 
-from orchestrator.master import resolve_fmu_paths, run_system  # noqa: E402
-from orchestrator.results import load_results  # noqa: E402
-from orchestrator.ssp import export_ssp, exported_parameters  # noqa: E402
-from orchestrator.system_file import load_system_text  # noqa: E402
+from orchestrator.cosim.master import resolve_fmu_paths, run_system  # noqa: E402
+from orchestrator.cosim.results import load_results  # noqa: E402
+from orchestrator.interop.ssp import export_ssp, exported_parameters  # noqa: E402
+from orchestrator.cosim.system_file import load_system_text  # noqa: E402
 
 H, N = 1e-5, 500
 SYSTEM = f"""

@@ -87,8 +87,8 @@ def test_the_bearing_and_reference_kernels_are_stamped_with_their_sources():
     import fmu_bearing
     import fmu_rotor
     from fmu_bearing import numba_source_stamp as ns
-    from fmu_bearing import ring_dynamics as rd
-    from orchestrator import reference
+    from fmu_bearing.ring import dynamics as rd
+    from orchestrator.reference import monolithic as reference
 
     bearing = Path(fmu_bearing.__file__).resolve().parent
     for kernel, sources in ((rd.step_kernel, {bearing}),

@@ -34,9 +34,9 @@ import pytest
 h5py = pytest.importorskip("h5py")
 pytest.importorskip("fmpy")
 
-from orchestrator.master import run_system  # noqa: E402
-from orchestrator.results import load_results  # noqa: E402
-from orchestrator.system_file import load_system_file  # noqa: E402
+from orchestrator.cosim.master import run_system  # noqa: E402
+from orchestrator.cosim.results import load_results  # noqa: E402
+from orchestrator.cosim.system_file import load_system_file  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 EXAMPLES = REPO / "examples"

@@ -1,5 +1,5 @@
-"""The mend of PythonFMU's exit finalizer (orchestrator/fmu_export/pythonfmu_exit_fix.py) and the
-host-side release of its interpreter guard (orchestrator.fmu_runner.release_pythonfmu_guard).
+"""The mend of PythonFMU's exit finalizer (orchestrator/fmi/pythonfmu_exit_fix.py) and the
+host-side release of its interpreter guard (orchestrator.cosim.fmu_runner.release_pythonfmu_guard).
 
 The defect is a use-after-free at process exit: PythonFMU 0.7.0's ELF finalizer resets a
 ``std::shared_ptr`` that C++ has already destroyed. The valgrind tests show the invalid access
@@ -19,7 +19,7 @@ import pytest
 
 pythonfmu = pytest.importorskip("pythonfmu")
 
-from orchestrator.fmu_export.pythonfmu_exit_fix import (  # noqa: E402
+from orchestrator.fmi.pythonfmu_exit_fix import (  # noqa: E402
     UNLOAD_SYMBOL, _file_offset, _function_address, patch_exit_finalizer)
 
 SHIPPED = Path(pythonfmu.__file__).parent / "resources" / "binaries" / "linux64" / "libpythonfmu-export.so"
@@ -83,8 +83,8 @@ HOST = textwrap.dedent('''
     from fmpy.fmi2 import FMU2Slave
     s = FMU2Slave(guid="x", unzipDirectory=sys.argv[1], modelIdentifier="Bare", instanceName="b")
     s.instantiate()
-    if sys.argv[2] == "release":  # what orchestrator.fmu_runner.FmuInstance.close does
-        from orchestrator.fmu_runner import release_pythonfmu_guard
+    if sys.argv[2] == "release":  # what orchestrator.cosim.fmu_runner.FmuInstance.close does
+        from orchestrator.cosim.fmu_runner import release_pythonfmu_guard
         s.fmi2FreeInstance(s.component)
         assert release_pythonfmu_guard(s.dll, SimpleNamespace(generationTool="PythonFMU 0.7.0"))
         s.freeLibrary()

@@ -1,4 +1,4 @@
-"""The monolithic reference itself (orchestrator/reference.py) against independent integrations.
+"""The monolithic reference itself (orchestrator/reference/monolithic.py) against independent integrations.
 
 (a) rotor part: a rotor on linear supports integrated by the reference equals RotorCore's
     Newmark stepping with the same supports fed as bearing forces, at tiny steps, with the
@@ -20,9 +20,9 @@ from fmu_bearing.bearing_core import FloatingRingBearingCore
 from fmu_rotor.rotor_core import RotorCore
 from fmu_rotor.rotor_file import DEFAULT_ROTOR_FILE, load_rotor_file
 from fmu_rotor.speed import RunUpProfile
-from orchestrator.reference import (MonolithicModel, ReferenceError, orbit_rms_error, run_reference)
-from orchestrator.results import load_results, read_info
-from orchestrator.system_file import load_system_text
+from orchestrator.reference.monolithic import (MonolithicModel, ReferenceError, orbit_rms_error, run_reference)
+from orchestrator.cosim.results import load_results, read_info
+from orchestrator.cosim.system_file import load_system_text
 
 from test_reference_systems import LAVAL_FRB, laval_frb_text
 
@@ -219,7 +219,7 @@ def test_results_file_layout_and_channels(tolerance_runs, tmp_path):
     # the metadata the standard plots need (bearing -> rotor station) is there
     assert info["metadata"]["bearings"] == {"lb": {"rotor": "rotor", "station": "left_bearing"},
                                             "rb": {"rotor": "rotor", "station": "right_bearing"}}
-    from orchestrator.plots import standard_plots
+    from orchestrator.analysis.run_plots import standard_plots
 
     files = standard_plots(s.out_dir)
     assert {f.name for f in files} >= {"orbits.png", "eccentricities.png", "ring_speed_ratios.png"}
@@ -257,7 +257,7 @@ def test_fast_sampling_equals_the_cores_evaluate_outputs(mount):
 
 def test_orbit_error_measures():
     """orbit_rms_error is phase sensitive, orbit_envelope_error only sees the amplitude."""
-    from orchestrator.reference import orbit_envelope_error
+    from orchestrator.reference.monolithic import orbit_envelope_error
 
     t = np.arange(0.0, 1.0, 1e-4)
     dtype = [("time", "f8")] + [(f"rotor.s.{c}", "f8") for c in "xy"]

@@ -8,7 +8,7 @@ turbocharger (seed 003 bearings, Craig-Bampton rotor) at 20 000 rad/s for 10 ms.
 system file defaults (Gauss-Seidel, rotor first, linear-implicit, no extrapolation), which give
 the bearings ``linearization = "step"``.
 
-Error measure (``orchestrator.reference.orbit_rms_error``): over all output times (every 40 us)
+Error measure (``orchestrator.reference.monolithic.orbit_rms_error``): over all output times (every 40 us)
 
     e(H) = sqrt( sum_s mean_t |r_s,cosim(t) - r_s,ref(t)|^2 ) / sqrt( sum_s mean_t |r_s,ref(t)|^2 )
 
@@ -34,10 +34,10 @@ import math
 import pytest
 
 from fmu_rotor.newmark import DEFAULT_MAX_SUBSTEP
-from orchestrator.master import run_system
-from orchestrator.reference import orbit_rms_error, run_reference
-from orchestrator.results import load_results, read_info
-from orchestrator.system_file import load_system_file, load_system_text
+from orchestrator.cosim.master import run_system
+from orchestrator.reference.monolithic import orbit_rms_error, run_reference
+from orchestrator.cosim.results import load_results, read_info
+from orchestrator.cosim.system_file import load_system_file, load_system_text
 
 from test_reference_systems import ROOT, laval_frb_text
 

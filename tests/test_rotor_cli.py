@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-from orchestrator.cli import main
+from orchestrator.cli.main import main
 from fmu_rotor.rotor_file import DEFAULT_ROTOR_FILE
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -1,6 +1,6 @@
-"""Run-up classification (orchestrator.runup_analysis) on synthetic results with known content.
+"""Run-up classification (orchestrator.analysis.runup) on synthetic results with known content.
 
-The synthetic runs are written with orchestrator.results.ResultWriter in the layout of the
+The synthetic runs are written with orchestrator.cosim.results.ResultWriter in the layout of the
 master (metadata 'bearings' and 'components'): a linear run-up, a forward 1x (unbalance)
 component at the shaft angle, and sub-synchronous forward whirl components switched on and off
 at known times, at known fractions of 0.5 (omega_J + omega_R) or 0.5 omega_R, with the two
@@ -15,8 +15,8 @@ import json
 import numpy as np
 import pytest
 
-from orchestrator.results import ResultWriter
-from orchestrator import runup_analysis as ra
+from orchestrator.cosim.results import ResultWriter
+from orchestrator.analysis import runup as ra
 
 FS = 20000.0          # sample rate [Hz] (output interval 50 us, as in the examples)
 C_I, C_O = 10e-6, 30e-6

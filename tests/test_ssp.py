@@ -1,4 +1,4 @@
-"""SSP export/import (issue 8 "Other masters", SSP): orchestrator/ssp.py and frb-cosim ssp-*.
+"""SSP export/import (issue 8 "Other masters", SSP): orchestrator/interop/ssp.py and frb-cosim ssp-*.
 
 * The exported .ssp passes fmpy's SSP 1.0 schema validation (fmpy.ssp.ssd.read_ssd) and fmpy's
   SSP runner (fmpy.ssp.simulation.simulate_ssp: fixed step, Jacobi, no iteration) runs it.
@@ -40,10 +40,10 @@ pytest.importorskip("lxml")
 from fmpy.ssp.simulation import simulate_ssp  # noqa: E402
 from fmpy.ssp.ssd import read_ssd  # noqa: E402
 
-from orchestrator.master import resolve_fmu_paths, run_system  # noqa: E402
-from orchestrator.results import load_results  # noqa: E402
-from orchestrator.ssp import export_ssp, fmpy_parameter_set, import_ssp, read_ssp  # noqa: E402
-from orchestrator.system_file import load_system_file, load_system_text  # noqa: E402
+from orchestrator.cosim.master import resolve_fmu_paths, run_system  # noqa: E402
+from orchestrator.cosim.results import load_results  # noqa: E402
+from orchestrator.interop.ssp import export_ssp, fmpy_parameter_set, import_ssp, read_ssp  # noqa: E402
+from orchestrator.cosim.system_file import load_system_file, load_system_text  # noqa: E402
 
 SYSTEM = """
 title = "default turbocharger, run-up 0 -> 15000 rad/s in 2 ms (SSP test)"
@@ -206,7 +206,7 @@ def test_import_round_trip_runs_identically(implicit_case, tmp_path):
 def test_cli_export_import(implicit_case, tmp_path):
     d, _, _, tmp = implicit_case
     env = dict(os.environ)
-    code = ("import os, sys; from orchestrator.cli import main; c = main(sys.argv[1:]); "
+    code = ("import os, sys; from orchestrator.cli.main import main; c = main(sys.argv[1:]); "
             "sys.stdout.flush(); os._exit(c)")
     ssp = tmp_path / "cli.ssp"
     p = subprocess.run([sys.executable, "-c", code, "ssp-export", str(d.path), "--out", str(ssp)],

@@ -1,4 +1,4 @@
-"""Stability map (fmu_rotor.stability_map) against closed forms:
+"""Stability map (orchestrator.analysis.stability_map) against closed forms:
 
 * a Laval (Jeffcott) rotor on isotropic linear springs and dampers, with and without a ring
   mass between two films: the eigenvalues are the roots of the characteristic polynomials of
@@ -20,7 +20,7 @@ from scipy.optimize import brentq
 
 from fmu_rotor.modal import linear_model
 from fmu_rotor.rotor_file import load_rotor_file, load_rotor_text
-from fmu_rotor.stability_map import (LinearBearing, stability_map, static_journal_loads,
+from orchestrator.analysis.stability_map import (LinearBearing, stability_map, static_journal_loads,
                                      system_modes)
 from test_frb_equilibrium import short_bearing_reference
 
@@ -165,7 +165,7 @@ def test_floating_ring_whirl_frequencies_and_cli(tmp_path):
     """At 160 000 rpm the default turbocharger's unstable modes whirl near the film whirl
     frequencies: inner 0.5 (omega_J + omega_R), outer 0.5 omega_R (within 25 %, the
     rotor and ring dynamics pull them); the CLI writes JSON and the plot."""
-    from orchestrator.cli import main
+    from orchestrator.cli.main import main
 
     out = tmp_path / "stab"
     w = 160000 * math.pi / 30
@@ -224,7 +224,7 @@ def test_eigenvalue_matches_nonlinear_time_integration(case):
     and whirl frequency of the journal orbit."""
     from scipy.integrate import solve_ivp
 
-    from fmu_bearing.frb_equilibrium import FilmModel, bearing_equilibrium
+    from fmu_bearing.static.equilibrium import FilmModel, bearing_equilibrium
 
     if case == "plain_short":
         params, m, w = {"ring.fixed": True, "film_model": "short", "contact.eps": 0.99}, 1.0, 4136.5

@@ -203,7 +203,7 @@ def test_example_studies_load():
 
 
 def test_cli_dry_run_prints_the_plan_and_bad_files_exit_2(tmp_path, capsys):
-    from orchestrator.cli import main
+    from orchestrator.cli.main import main
 
     assert main(["study", str(ROOT / "examples/studies/seed003_unbalance.toml"), "--dry-run"]) == 0
     out = capsys.readouterr().out

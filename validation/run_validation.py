@@ -16,7 +16,7 @@ Cases (issue 6, "Reproduce the papers"):
 
 Every case is the FULL run of its example file (``frb-cosim run FILE``, one run at a time, with
 ``nice``). Each run is then measured twice: by the product's classifier
-(``orchestrator.runup_analysis.analyze``, the contract "frb-cosim analysis 1") and by the
+(``orchestrator.analysis.runup.analyze``, the contract "frb-cosim analysis 1") and by the
 independent block spectra of ``validation/spectra.py``. Figures go to validation/figures/,
 the report to validation/REPORT.md; the run directories (results.h5, analysis.json) to
 ``--runs`` (default results/validation/, not committed).
@@ -130,7 +130,7 @@ def run_case(case: Case, runs: Path, reuse: bool) -> Path:
     if reuse and status == "completed" and text == system.read_text():
         print(f"[{case.key}] reusing {out}", flush=True)
         return out
-    cmd = ["nice", "-n", "5", sys.executable, "-m", "orchestrator.cli", "run", str(system),
+    cmd = ["nice", "-n", "5", sys.executable, "-m", "orchestrator.cli.main", "run", str(system),
            "--out", str(out), "--no-plots", "--no-progress"]
     print(f"[{case.key}] {' '.join(cmd)}", flush=True)
     t0 = time.perf_counter()
@@ -188,11 +188,11 @@ def load(run_dir: Path) -> dict:
 
 
 def product_analysis(run_dir: Path):
-    """orchestrator.runup_analysis.analyze (writes analysis.json), or None if not installed."""
+    """orchestrator.analysis.runup.analyze (writes analysis.json), or None if not installed."""
     try:
-        from orchestrator.runup_analysis import format_table, write_analysis
+        from orchestrator.analysis.runup import format_table, write_analysis
     except ImportError:
-        return None, "orchestrator.runup_analysis is not available"
+        return None, "orchestrator.analysis.runup is not available"
     path = write_analysis(run_dir)
     res = json.loads(path.read_text())
     return res, format_table(res)

@@ -1,6 +1,6 @@
 """Spectral signatures of run-up records, used by the paper-case validation and its tests.
 
-Plain numpy, independent of ``orchestrator.runup_analysis`` (the product's classifier), so that
+Plain numpy, independent of ``orchestrator.analysis.runup`` (the product's classifier), so that
 the validation measures the physics with a second, simple tool:
 
 * :func:`amplitude_spectrum`: one-sided amplitude spectrum of a Hann-windowed block [m];

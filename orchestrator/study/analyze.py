@@ -17,10 +17,10 @@ ANALYSIS_DIR = "analysis"
 
 def analyze_study(study_out, *, responses=None, response_scaling: str = "range", degree: str = "auto",
                   som_seed: int = 0, plots: bool = True) -> dict:
-    from .response_surface import study_surfaces, surfaces_json
-    from .runner import load_study_table
-    from .sensitivity import study_sensitivity
-    from .som import som_json, study_som
+    from orchestrator.study.response_surface import study_surfaces, surfaces_json
+    from orchestrator.study.runner import load_study_table
+    from orchestrator.study.sensitivity import study_sensitivity
+    from orchestrator.study.som import som_json, study_som
 
     out = Path(study_out)
     df, meta = load_study_table(out)
@@ -46,7 +46,7 @@ def analyze_study(study_out, *, responses=None, response_scaling: str = "range",
     except ValueError as exc:
         errors["som"] = str(exc)
     if plots:
-        from . import plots as P
+        from orchestrator.study import plots as P
 
         if sens is not None:
             files.append(P.sensitivity_plot(sens, dst / "sensitivity.png", title))

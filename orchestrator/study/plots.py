@@ -70,7 +70,7 @@ def sensitivity_plot(sens: dict, path, title: str = "") -> Path:
 
 def response_surface_plots(fits: dict, sens: dict | None, meta: dict, out_dir) -> list[Path]:
     """One figure per fitted response; axes in physical parameter values."""
-    from .response_surface import predict
+    from orchestrator.study.response_surface import predict
 
     plt = _mpl()
     data = fits["_data"]

@@ -90,7 +90,7 @@ def predict(fit: dict, v) -> np.ndarray:
 def study_surfaces(df, meta, responses=None, degree: str = "auto") -> dict:
     """Response surfaces of a study table: {response: fit} for every response with a finite value in
     enough completed runs, plus the normalized matrices (key ``"_data"``) the plots use."""
-    from .sensitivity import study_matrices
+    from orchestrator.study.sensitivity import study_matrices
 
     v, r, names, resp, ids = study_matrices(df, meta, responses)
     fits = {}

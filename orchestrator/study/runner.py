@@ -39,9 +39,9 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from .single_run import RECORD as CHILD_RECORD
-from .single_run import SPEC, write_record
-from .study_file import StudyDefinition, run_id
+from orchestrator.study.single_run import RECORD as CHILD_RECORD
+from orchestrator.study.single_run import SPEC, write_record
+from orchestrator.study.study_file import StudyDefinition, run_id
 
 STUDY_META = "study.json"
 STUDY_TABLE = "study.parquet"
@@ -293,7 +293,7 @@ def make_client(scheduler: str | None = None, workers: int | None = None):
 def run_study(study: StudyDefinition, out_dir, *, scheduler: str | None = None, workers: int | None = None,
               client=None, progress: bool = True, retry_failed: bool = False, fmu_dir=None) -> StudyResult:
     """Run every run of the study's design that has no record yet; write the table."""
-    from orchestrator.master import resolve_fmu_paths
+    from orchestrator.cosim.master import resolve_fmu_paths
 
     t0 = time.perf_counter()
     if scheduler is not None and workers is not None:

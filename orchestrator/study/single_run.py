@@ -31,7 +31,7 @@ def run(run_dir: Path) -> dict:
               "steps": None, "responses": {}}
     stage = "setup"
     try:
-        from orchestrator.master import resolve_fmu_paths, run_system
+        from orchestrator.cosim.master import resolve_fmu_paths, run_system
         from orchestrator.study.study_file import apply_values, load_study_text
 
         study = load_study_text(spec["study_text"], name=spec["study_name"], base_dir=spec["study_base_dir"])
@@ -56,7 +56,7 @@ def run(run_dir: Path) -> dict:
             record["error"] = f"simulation {summary.status}: {summary.message}"
         if summary.rows > 1:  # a failed run keeps its rows up to the last good step: analyze them too
             stage = "analysis"
-            from orchestrator.runup_analysis import write_analysis
+            from orchestrator.analysis.runup import write_analysis
 
             path = write_analysis(run_dir, **study.analysis)
             record["responses"] = json.loads(Path(path).read_text(encoding="utf-8")).get("responses", {})

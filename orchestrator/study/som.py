@@ -51,7 +51,7 @@ def train_som(data: np.ndarray, *, shape=None, sigma=None, learning_rate: float 
 
 def study_som(df, meta, responses=None, *, seed: int = 0, shape=None, n_iter=None) -> dict:
     """Train the map on a study table's completed runs; returns the planes in physical values."""
-    from .sensitivity import study_matrices
+    from orchestrator.study.sensitivity import study_matrices
 
     v, r, names, resp, ids = study_matrices(df, meta, responses)
     lo, span = r.min(axis=0), np.ptp(r, axis=0)

@@ -14,11 +14,11 @@ A study file is TOML (documented in docs/study_file.md). :func:`load_study_file`
 * ``[fixed]``: ``"component.parameter" = value`` set in every run (e.g. a viscosity model);
 * ``[sampling]``: ``method = "full_factorial" | "latin_hypercube" | "monte_carlo"``,
   ``n_samples``, ``seed``, ``levels``;
-* ``responses``: names of ``frb-cosim analyze`` responses (docs of orchestrator.runup_analysis);
+* ``responses``: names of ``frb-cosim analyze`` responses (docs of orchestrator.analysis.runup);
 * ``[analysis]``: keyword options passed to ``runup_analysis.analyze``;
 * ``[run]``: ``timeout_s`` per run.
 
-Errors name the key and its table, like orchestrator.system_file does.
+Errors name the key and its table, like orchestrator.cosim.system_file does.
 """
 from __future__ import annotations
 
@@ -35,7 +35,7 @@ try:  # Python 3.11+
 except ModuleNotFoundError:  # pragma: no cover - Python 3.10
     import tomli as tomllib  # type: ignore
 
-from orchestrator.system_file import (DEFAULT_SYSTEM_FILE, SystemDefinition, _check_keys,
+from orchestrator.cosim.system_file import (DEFAULT_SYSTEM_FILE, SystemDefinition, _check_keys,
                                       load_system_file, load_system_text, parse_toml)
 
 METHODS = ("full_factorial", "latin_hypercube", "monte_carlo")
@@ -47,7 +47,7 @@ SCALES = ("linear", "log")
 STUDY_OUTPUT_INTERVAL_S = 1.0e-4
 
 #: Responses of ``frb-cosim analyze`` (docs/analysis contract). ``<b>`` is a bearing component.
-from orchestrator.runup_analysis import SUB_KINDS as RANGE_KINDS  # noqa: E402 - Sub1, Sub2, Sub3, TotalInstability
+from orchestrator.analysis.runup import SUB_KINDS as RANGE_KINDS  # noqa: E402 - Sub1, Sub2, Sub3, TotalInstability
 RANGE_RESPONSES = ("amplitude_m", "duration_s", "onset_speed_hz", "end_speed_hz")
 GLOBAL_RESPONSES = ("synchronous.amplitude_m", "eps_max", "h_min_m", "power_loss_max_W", "power_loss_mean_W")
 BEARING_RESPONSES = ("eps_max.<b>.inner", "eps_max.<b>.outer", "h_min_m.<b>.inner", "h_min_m.<b>.outer",
@@ -405,7 +405,7 @@ def load_study_text(text: str, name: str = "<string>", base_dir=None, _path=None
     adoc = doc.get("analysis", {})
     if not isinstance(adoc, dict):
         raise ValueError("analysis in the study file must be a table ([analysis], options of analyze())")
-    from orchestrator.runup_analysis import options_from
+    from orchestrator.analysis.runup import options_from
 
     try:
         options_from(**adoc)

@@ -34,7 +34,7 @@ fmpy = pytest.importorskip("fmpy")
 
 from fmu_bearing.bearing_core import OUTPUT_NAMES, FloatingRingBearingCore  # noqa: E402
 from fmu_bearing.bearing_params import OUTPUTS, PARAMETER_DEFAULTS  # noqa: E402
-from orchestrator.fmu_export import build_registered  # noqa: E402
+from orchestrator.fmi import build_registered  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 H = 1e-5

@@ -1,0 +1,137 @@
+"""One film in global coordinates: gap kinematics (seed 002 App. A), table or short-bearing
+forces, friction torques, dissipation and the contact model.  numba only, no FMI.
+
+The film lies between an inner member ("journal": the shaft for the inner film, the ring
+for the outer one) and an outer member ("bushing": the ring, or the housing bore).  Inputs
+are the gap vector ``D = x_inner - x_outer`` [m], its rate ``V`` [m/s] and the spin of both
+members [rad/s].  Kinematics (seed 002 eq. A.2-A.5):
+
+    eps = |D| / C,  e_r = D / |D|,  e_t = z x e_r,
+    eps_dot = V . e_r / C,   eps delta_dot = (e_r x V) / C,
+    omega_eff = omega_j + omega_b - 2 delta_dot.
+
+The force needs only ``eps_dot`` and ``eps omega_eff / 2 = eps (omega_j + omega_b)/2 -
+eps delta_dot``, both bounded as eps -> 0, so it is continuous through the concentric
+position (there any e_r gives the same force: the e_r of V is used).  Only the reported
+``omega_eff`` contains ``delta_dot = (e_r x V)/|D|`` itself; it is regularized as
+``(e_r x V) |D| / (|D|^2 + (EPS_REG C)^2)`` so that it stays finite.
+
+Contact (docs/bearing_model.md): above ``eps_c`` the film force is evaluated at ``eps_c``
+(with the true eps_dot and omega_eff), and a penalty contact acts on the overlap
+``delta = (eps - eps_c) C``: normal force ``N = max(0, k_c delta + d_c V_r)`` along -e_r,
+and regularized Coulomb friction ``mu N tanh(v_slip / V_SLIP_REG)`` against the sliding
+velocity of the surfaces ``v_slip = V_t + R omega_j - R omega_b``.  The contact flag is
+raised whenever eps > eps_c.
+"""
+from __future__ import annotations
+
+import math
+
+import numba as nb
+
+from .kinematics import couette_torque, force_scale
+from .table import F_FORCE_R, F_FORCE_T, F_P_MAX, eval_slice
+from .short_bearing import short_bearing_coefficients
+
+EPS_REG = 1e-6
+V_SLIP_REG = 1e-3          # m/s
+MODEL_FINITE, MODEL_SHORT = 0, 1
+
+# film geometry/contact parameter vector
+G_D, G_B, G_C, G_ETA, G_EPS_C, G_KC, G_DC, G_MU = range(8)
+N_GEOM = 8
+# result vector of film_global
+R_FX, R_FY, R_TJ, R_TB, R_EPS, R_OMEGA_EFF, R_HMIN, R_DISS, R_CONTACT, R_NORMAL, R_PMAX = range(11)
+N_RES = 11
+
+ST_OK, ST_NONFINITE, ST_TABLE = 0, 1, 2
+
+
+@nb.njit(cache=True)
+def film_global(model, coef, du, dalpha, eps_max, geom, dx, dy, vx, vy, omega_j, omega_b,
+                work, res):
+    """Evaluate one film; returns ST_OK or an error status.  See the module docstring."""
+    c = geom[G_C]
+    diameter = geom[G_D]
+    width = geom[G_B]
+    eta = geom[G_ETA]
+    d = math.hypot(dx, dy)
+    if not (d < 1e300 and abs(vx) < 1e300 and abs(vy) < 1e300 and abs(omega_j) < 1e300
+            and abs(omega_b) < 1e300):
+        return ST_NONFINITE
+    if d > 1e-12 * c:
+        erx = dx / d
+        ery = dy / d
+    else:
+        sv = math.hypot(vx, vy)
+        if sv > 0.0:
+            erx = vx / sv
+            ery = vy / sv
+        else:
+            erx = 1.0
+            ery = 0.0
+    etx = -ery
+    ety = erx
+    vr = vx * erx + vy * ery
+    vt = vx * etx + vy * ety
+    eps = d / c
+    eps_c = geom[G_EPS_C]
+    contact = eps > eps_c
+    eps_f = eps_c if contact else eps
+    eps_dot = vr / c
+    a = 0.5 * eps_f * (omega_j + omega_b) - vt / c * (eps_f / eps if contact else 1.0)
+    v = math.hypot(eps_dot, a)
+    if v > 0.0:
+        alpha = math.atan2(a, eps_dot)
+        if alpha < 0.0:
+            alpha += 2.0 * math.pi
+    else:
+        alpha = 0.5 * math.pi
+    if model == MODEL_FINITE:
+        st = eval_slice(coef, du, dalpha, eps_max, eps_f, alpha, work)
+        if st != 0:
+            return ST_TABLE
+        phi_r = work[F_FORCE_R, 0]
+        phi_t = work[F_FORCE_T, 0]
+        pm = work[F_P_MAX, 0]
+    else:
+        phi_r, phi_t = short_bearing_coefficients(width / diameter, eps_f, alpha)
+        pm = 0.0
+    scale = force_scale(eta, v, diameter, width, c)
+    fr = scale * phi_r
+    ft = scale * phi_t
+    e = eps_f * c
+    tc = couette_torque(eta, diameter, width, c, eps_f, omega_j, omega_b)
+    tp = -0.5 * e * ft
+    tj = tc + tp
+    tb = -tc + tp
+    # dissipation of the film: K dw^2 - C s v (Phi_r cos(alpha) - Phi_t sin(alpha)) >= 0
+    dw = omega_j - omega_b
+    diss = -tc * dw - c * scale * v * (phi_r * math.cos(alpha) - phi_t * math.sin(alpha))
+    normal = 0.0
+    if contact:
+        overlap = (eps - eps_c) * c
+        normal = geom[G_KC] * overlap + geom[G_DC] * vr
+        if normal < 0.0:
+            normal = 0.0
+        r = 0.5 * diameter
+        v_slip = vt + r * (omega_j - omega_b)
+        fric = geom[G_MU] * normal * math.tanh(v_slip / V_SLIP_REG)
+        fr -= normal
+        ft -= fric
+        tj -= r * fric
+        tb += r * fric
+        diss += fric * v_slip + (geom[G_DC] * vr * vr if normal > 0.0 else 0.0)
+    res[R_FX] = fr * erx + ft * etx
+    res[R_FY] = fr * ery + ft * ety
+    res[R_TJ] = tj
+    res[R_TB] = tb
+    res[R_EPS] = eps
+    res[R_OMEGA_EFF] = omega_j + omega_b - 2.0 * vt * d / (d * d + (EPS_REG * c) ** 2)
+    res[R_HMIN] = c - d
+    res[R_DISS] = diss
+    res[R_CONTACT] = 1.0 if contact else 0.0
+    res[R_NORMAL] = normal
+    psi = 2.0 * c / diameter
+    res[R_PMAX] = eta * v * pm / (psi * psi)
+    return ST_OK

@@ -1,0 +1,3 @@
+"""What engineers look at: run-up spectra and classification, linear stability maps, plots and
+the HTML report.
+"""

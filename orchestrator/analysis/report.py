@@ -1,0 +1,157 @@
+"""One-page HTML report of a run: run information, the classification of the run-up, the scalar
+responses and the analysis figures (PNG embedded, so the page is one self-contained file; the
+PDFs are linked).
+
+``write_report(results_dir, out=None, **options)`` analyses the run (orchestrator.analysis.runup),
+writes RESULTS_DIR/analysis.json and the plots (orchestrator.analysis.analysis_plots, RESULTS_DIR/analysis/)
+and the page (default RESULTS_DIR/report.html).
+"""
+from __future__ import annotations
+
+import base64
+import datetime as _dt
+import html
+import json
+import os
+from pathlib import Path
+
+from orchestrator.cosim.results import results_path
+
+_CSS = """
+body { font-family: sans-serif; margin: 1.5em auto; max-width: 1300px; color: #222; }
+h1 { font-size: 1.5em; margin-bottom: 0.2em; } h2 { font-size: 1.15em; margin-top: 1.4em;
+border-bottom: 1px solid #ccc; }
+table { border-collapse: collapse; font-size: 0.88em; margin: 0.4em 0; }
+td, th { border: 1px solid #ccc; padding: 2px 8px; text-align: right; }
+th { background: #f0f0f0; } td.l, th.l { text-align: left; }
+.note { color: #8a4b00; font-size: 0.9em; } figure { margin: 0.8em 0; }
+figure img { max-width: 100%; border: 1px solid #ddd; } figcaption { font-size: 0.85em; color: #555; }
+.kind { font-weight: bold; } .cols { display: flex; gap: 2em; flex-wrap: wrap; }
+"""
+
+_FIGURES = (
+    ("waterfall_", "Waterfall (3-D and top view) with the 1x and 0.5x order lines"),
+    ("eccentricities", "Film eccentricities against shaft speed (classified ranges shaded)"),
+    ("ring_speed_ratios", "Ring speed ratios"),
+    ("omega_eff", "Effective hydrodynamic angular velocities of the films (seed 002 eq. A.9)"),
+    ("orbits", "Journal orbits relative to the housing around the middle of each range"),
+    ("force_spectra", "Bearing force spectra (seed 000 Fig. 5)"),
+    ("campbell", "Campbell diagram of the rotor (rotor file's linear bearings) with the measured "
+                 "sub-synchronous tracks"),
+)
+
+
+def _e(x) -> str:
+    return html.escape(str(x))
+
+
+def _fmt(v, unit_scale=1.0, digits=4) -> str:
+    if v is None:
+        return "&ndash;"
+    if isinstance(v, float):
+        return f"{v * unit_scale:.{digits}g}"
+    return _e(v)
+
+
+def _ranges_table(result) -> str:
+    rows = ["<tr><th class='l'>kind</th><th>onset [s]</th><th>end [s]</th><th>onset [Hz]</th>"
+            "<th>end [Hz]</th><th>frequency [Hz]</th><th>f / f<sub>J</sub></th><th>amplitude [&micro;m]</th>"
+            "<th class='l'>bearing</th><th class='l'>channel</th></tr>"]
+    for r in result["ranges"]:
+        rows.append(
+            f"<tr><td class='l kind'>{_e(r['kind'])}</td><td>{r['onset_time_s']:.3f}</td>"
+            f"<td>{r['end_time_s']:.3f}</td><td>{r['onset_speed_hz']:.0f}</td><td>{r['end_speed_hz']:.0f}</td>"
+            f"<td>{r['frequency_hz']:.1f}</td><td>{r['frequency_ratio']:.3f}</td>"
+            f"<td>{1e6 * r['amplitude_m']:.3f}</td><td class='l'>{_e(r['bearing'])}</td>"
+            f"<td class='l'>{_e(r['channel'])}</td></tr>")
+    if not result["ranges"]:
+        rows.append("<tr><td class='l' colspan='10'>no speed ranges (see the notes)</td></tr>")
+    return "<table>" + "".join(rows) + "</table>"
+
+
+def _responses_table(resp) -> str:
+    rows = ["<tr><th class='l'>response</th><th>value</th></tr>"]
+    for k, v in resp.items():
+        rows.append(f"<tr><td class='l'>{_e(k)}</td><td>{_fmt(v)}</td></tr>")
+    return "<table>" + "".join(rows) + "</table>"
+
+
+def _info_table(result, info, run) -> str:
+    md = info.get("metadata", {}) or {}
+    sim = md.get("simulation", {}) or {}
+    master = md.get("master", {}) or {}
+    t = run.t
+    items = [
+        ("results", result["results"]),
+        ("system file", md.get("system_path") or "(embedded default)"),
+        ("status", result["status"] + (f" &ndash; {_e(info['message'])}" if info.get("message") else "")),
+        ("rows", f"{info['rows']} (t = {t[0]:.4g} ... {t[-1]:.4g} s)"),
+        ("macro step / output interval", f"{sim.get('macro_step', '?')} s / {sim.get('output_interval', '?')} s"),
+        ("master", f"{master.get('algorithm', '?')}, extrapolation {master.get('extrapolation', '?')}"),
+        ("shaft speed", f"{result['speed_range_hz'][0]:.0f} ... {result['speed_range_hz'][1]:.0f} Hz "
+                        f"({result['shaft_speed_channel']})"),
+        ("bearings", ", ".join(f"{b.name} ({'fixed ring' if b.fixed else 'floating ring'}) on {b.rotor}.{b.station}"
+                               for b in run.bearings) or "none"),
+        ("versions", ", ".join(f"{k} {v}" for k, v in (info.get("versions") or {}).items())),
+    ]
+    return "<table>" + "".join(f"<tr><th class='l'>{_e(k)}</th><td class='l'>{v if k == 'status' else _e(v)}</td></tr>"
+                               for k, v in items) + "</table>"
+
+
+def _figure_html(png: Path, html_dir: Path, caption: str) -> str:
+    data = base64.b64encode(png.read_bytes()).decode("ascii")
+    pdf = png.with_suffix(".pdf")
+    link = ""
+    if pdf.is_file():
+        rel = os.path.relpath(pdf, html_dir)
+        link = f' &middot; <a href="{_e(rel)}">PDF</a>'
+    return (f"<figure><img alt='{_e(png.stem)}' src='data:image/png;base64,{data}'>"
+            f"<figcaption>{_e(png.stem)}: {_e(caption)}{link}</figcaption></figure>")
+
+
+def build_html(result, info, run, notes, pngs, html_dir) -> str:
+    figs = []
+    for prefix, caption in _FIGURES:
+        for p in [q for q in pngs if q.name.startswith(prefix)]:       # in the order written
+            figs.append(_figure_html(p, html_dir, caption))
+    note_html = "".join(f"<p class='note'>note: {_e(n)}</p>" for n in notes)
+    title = result["title"] or "(untitled run)"
+    now = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+    return f"""<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8"><title>{_e(title)} &ndash; frb-cosim report</title>
+<style>{_CSS}</style></head><body>
+<h1>{_e(title)}</h1>
+<p>frb-cosim run-up report, written {now}. Classification method and kinds: docs/analysis.md
+(synchronous; Sub1/Sub2 inner-film whirl exciting the conical/translational forward mode near
+0.5 (&omega;<sub>J</sub> + &omega;<sub>R</sub>); Sub3 outer-film whirl near 0.5 &omega;<sub>R</sub>;
+Total Instability: inner and outer whirl at one frequency with eccentricities near 1, seed 002 &sect;3).</p>
+<h2>Run</h2>{_info_table(result, info, run)}{note_html}
+<h2>Classification of the run-up</h2>{_ranges_table(result)}
+<h2>Responses</h2><div class="cols">{_responses_table(result["responses"])}</div>
+<h2>Figures</h2>{''.join(figs) or '<p>no figures</p>'}
+</body></html>
+"""
+
+
+def write_report(results_dir, out=None, *, channels=(), times=None, **options) -> Path:
+    """Analyse the run, write analysis.json, the plots (extra waterfalls of ``channels``, orbits
+    at ``times`` [s]) and the HTML page; returns the page."""
+    from orchestrator.analysis.analysis_plots import analysis_plots
+    from orchestrator.analysis.runup import ANALYSIS_FILE, run_analysis
+
+    src = results_path(results_dir)
+    result, run, cl, notes = run_analysis(src, **options)
+    for ch in channels or ():
+        if ch not in run.channels:
+            raise KeyError(f"channel {ch} was not recorded")
+    (src.parent / ANALYSIS_FILE).write_text(json.dumps(result, indent=2, allow_nan=False) + "\n")
+    out = Path(out) if out else src.parent / "report.html"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        files = analysis_plots(src, result=result, run=run, classified=cl, channels=channels, times=times)
+    except Exception as exc:  # noqa: BLE001 - the page still shows the classification
+        files = []
+        notes = notes + [f"plots failed: {type(exc).__name__}: {exc}"]
+    pngs = [f for f in files if f.suffix == ".png"]
+    out.write_text(build_html(result, run.info, run, notes, pngs, out.parent.resolve()))
+    return out

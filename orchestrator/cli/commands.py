@@ -1,0 +1,45 @@
+"""Orchestrator subcommands: ``frb-cosim build``."""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "build",
+        help="build the FMUs (FloatingRingBearing.fmu, FlexibleRotor.fmu)",
+        description="Build the project's FMUs into a directory. An FMU whose package does not "
+                    "provide an fmu_interface module yet is skipped.",
+    )
+    p.add_argument("--out", default="dist", metavar="DIR", help="output directory (default: dist/)")
+    p.add_argument("--only", choices=("rotor", "bearing"), help="build only this FMU")
+    p.add_argument("--rotor", metavar="FILE", default=None,
+                   help="rotor file for FlexibleRotor.fmu: its stations/probes fix the FMU's variables "
+                        "and it is shipped as the default rotor file (default: the default turbocharger)")
+    p.set_defaults(func=cmd_build)
+
+
+def cmd_build(args: argparse.Namespace) -> int:
+    from orchestrator.fmi import FMU_REGISTRY, build_registered
+
+    if args.rotor is not None and args.only == "bearing":
+        raise ValueError("--rotor applies to the rotor FMU, not to --only bearing")
+    if args.rotor is not None and not Path(args.rotor).is_file():
+        raise ValueError(f"rotor file not found: {args.rotor}")
+    keys = [args.only] if args.only else list(FMU_REGISTRY)
+    built = 0
+    for key in keys:
+        options = {"rotor_file": args.rotor} if key == "rotor" else {}
+        path = build_registered(key, args.out, **options)
+        if path is None:
+            if args.only:
+                raise ValueError(f"the {key} FMU cannot be built yet: {FMU_REGISTRY[key]} does not exist")
+            print(f"skipped {key}: {FMU_REGISTRY[key]} does not exist yet", file=sys.stderr)
+            continue
+        print(path)
+        built += 1
+    if built == 0:
+        raise ValueError("no FMU was built")
+    return 0

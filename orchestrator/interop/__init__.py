@@ -1,0 +1,2 @@
+"""Exchange with other tools: the coupled system as SSP 1.0 and back.
+"""

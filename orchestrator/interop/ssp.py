@@ -1,0 +1,819 @@
+"""SSP 1.0 (System Structure and Parameterization) export and import of a system file.
+
+:func:`export_ssp` writes the coupled system of a system file as an ``.ssp`` archive:
+
+* ``SystemStructure.ssd`` -- one ``ssd:Component`` per component, with a connector for every
+  variable that a connection uses or that ``[output] channels`` records (type and unit from the
+  FMU's modelDescription); one ``ssd:Connection`` per connection *after* the automatic
+  station/housing wiring of :mod:`orchestrator.cosim.system_file` (with ``linear_implicit = false``
+  the linearization connections are left out, as the master leaves them out); ``ssd:Units``
+  from the FMUs' UnitDefinitions; ``ssd:DefaultExperiment`` with start and stop time, carrying
+  the macro step in the Open Simulation Platform's annotation (libcosim reads it);
+* ``resources/<ModelIdentifier>.fmu`` -- the FMUs (built-in ones built, or taken from the build
+  cache, exactly as ``frb-cosim run`` does);
+* ``resources/<component>.ssv`` -- the component's parameters from the system file, typed from
+  the modelDescription (Real with its unit), bound with ``ssd:ParameterBinding source=...``.
+  The built-in rotor's ``rotor_file`` is not exported: the rotor FMU is built for that file and
+  ships it as its default.
+* an ``org.frb-cosim`` annotation holding what SSP 1.0 has no place for (stations, rotor and
+  housing of the auto-wiring, the macro step and output interval, the [master] and [output]
+  tables), so that :func:`import_ssp` gives back an equivalent system file.
+
+:func:`import_ssp` reads an ``.ssp`` (or a plain ``.ssd`` next to its FMUs) and writes a system
+file (TOML): FMUs of an archive are extracted next to it and referenced by relative path;
+connections become ``[[connection]]`` entries, except those the station/housing wiring recreates
+(when the frb-cosim annotation names the stations); parameters of component-level and
+system-level bindings (inline or ``.ssv``, with ``prefix``) become ``parameters``. What the
+system file cannot express (nested systems, connections to system connectors, non-identity
+transformations, parameter mappings) is an error naming the element.
+
+:func:`fmpy_parameter_set` turns the bindings into the ``parameter_set`` argument of
+``fmpy.ssp.simulation.simulate_ssp`` (which does not read the bindings itself).
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import re
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path, PurePosixPath
+from xml.dom.minidom import parseString
+from xml.etree import ElementTree as ET
+
+try:  # Python 3.11+
+    import tomllib
+except ModuleNotFoundError:  # pragma: no cover - Python 3.10
+    import tomli as tomllib  # type: ignore
+
+from orchestrator.cosim.system_file import SystemDefinition, load_system_file, load_system_text
+
+NS = {
+    "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+    "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+    "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+    "ssm": "http://ssp-standard.org/SSP1/SystemStructureParameterMapping",
+    "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
+    "frb": "urn:frb-cosim:ssp:1",
+}
+for _p, _u in NS.items():
+    ET.register_namespace(_p, _u)
+
+#: ssd:Annotation type of the frb-cosim system information.
+FRB_ANNOTATION = "org.frb-cosim"
+#: ssd:Annotation type libcosim reads (fixed-step algorithm and its base step).
+OSP_ANNOTATION = "com.opensimulationplatform"
+FMU_TYPE = "application/x-fmu-sharedlibrary"
+SSV_TYPE = "application/x-ssp-parameter-set"
+#: Base-unit exponents of ssc:BaseUnit (FMI 2.0 and SSP 1.0 share them).
+BASE_UNITS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
+_BARE_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
+
+
+def _q(prefix: str, tag: str) -> str:
+    return f"{{{NS[prefix]}}}{tag}"
+
+
+# ============================================================================= FMU metadata
+
+@dataclass(frozen=True)
+class FmuVariable:
+    name: str
+    type: str
+    causality: str
+    variability: str
+    unit: str | None
+
+
+@dataclass
+class FmuInfo:
+    """What the SSP needs from one FMU's modelDescription.xml."""
+
+    path: Path
+    model_identifier: str
+    variables: dict
+    units: dict  # unit name -> (dict of base exponents, factor, offset)
+
+
+def read_fmu_info(path) -> FmuInfo:
+    """Variables (type, causality, unit) and UnitDefinitions of an FMI 2.0 FMU."""
+    path = Path(path)
+    try:
+        with zipfile.ZipFile(path) as z:
+            root = ET.fromstring(z.read("modelDescription.xml"))
+    except (OSError, KeyError, zipfile.BadZipFile, ET.ParseError) as exc:
+        raise ValueError(f"FMU {path}: cannot read modelDescription.xml: {exc}") from None
+    cs = root.find("CoSimulation")
+    if root.get("fmiVersion") != "2.0" or cs is None:
+        raise ValueError(f"FMU {path} is not an FMI 2.0 co-simulation FMU")
+    units = {}
+    for u in root.findall("UnitDefinitions/Unit"):
+        b = u.find("BaseUnit")
+        exps = {k: int(b.get(k, "0")) for k in BASE_UNITS} if b is not None else {}
+        fac = float(b.get("factor", "1")) if b is not None else 1.0
+        off = float(b.get("offset", "0")) if b is not None else 0.0
+        units[u.get("name")] = ({k: e for k, e in exps.items() if e}, fac, off)
+    variables = {}
+    for sv in root.findall("ModelVariables/ScalarVariable"):
+        typed = next(iter(sv), None)
+        if typed is None:
+            continue
+        t = typed.tag
+        unit = typed.get("unit")
+        if t == "Real" and unit is None and typed.get("declaredType"):
+            td = root.find(f"TypeDefinitions/SimpleType[@name='{typed.get('declaredType')}']/Real")
+            unit = td.get("unit") if td is not None else None
+        variables[sv.get("name")] = FmuVariable(sv.get("name"), t, sv.get("causality", "local"),
+                                                sv.get("variability", "continuous"), unit)
+    return FmuInfo(path, cs.get("modelIdentifier"), variables, units)
+
+
+# ============================================================================= export
+
+def _fmt(x: float) -> str:
+    return repr(float(x))
+
+
+def _typed_value(name: str, value, var: FmuVariable, where: str):
+    """(SSV element tag, value string) for a system-file parameter of an FMU variable."""
+    if var.type == "Real":
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise ValueError(f"{where}: {name} is a Real, got {value!r}")
+        return "Real", _fmt(value)
+    if var.type in ("Integer", "Enumeration"):
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or float(value) != int(value):
+            raise ValueError(f"{where}: {name} is an {var.type}, got {value!r}")
+        return var.type, str(int(value))
+    if var.type == "Boolean":
+        if not isinstance(value, bool):
+            raise ValueError(f"{where}: {name} is a Boolean, got {value!r}")
+        return "Boolean", "true" if value else "false"
+    if var.type == "String":
+        if not isinstance(value, str):
+            raise ValueError(f"{where}: {name} is a String, got {value!r}")
+        return "String", value
+    raise ValueError(f"{where}: {name} has the unsupported type {var.type}")
+
+
+def exported_parameters(definition: SystemDefinition, name: str) -> dict:
+    """The parameters of component ``name`` as the SSP carries them (built-in rotor: without
+    ``rotor_file``, which the rotor FMU built for it ships as its default)."""
+    c = definition.components[name]
+    params = dict(c.parameters)
+    if c.fmu == "FlexibleRotor":
+        params.pop("rotor_file", None)
+    return params
+
+
+def _exported_connections(definition: SystemDefinition) -> list:
+    li = definition.master.linear_implicit
+    return [c for c in definition.connections if li or c.kind != "linearization"]
+
+
+def _recorded_outputs(definition: SystemDefinition, infos: dict) -> dict:
+    """Component -> recorded output names ([output] channels, globs expanded)."""
+    import fnmatch
+
+    out = {n: [] for n in definition.components}
+    for pat in definition.channels:
+        comp, vpat = pat.split(".", 1)
+        for v in infos[comp].variables.values():
+            if v.causality == "output" and fnmatch.fnmatchcase(v.name, vpat) and v.type in ("Real", "Boolean"):
+                if v.name not in out[comp]:
+                    out[comp].append(v.name)
+    return out
+
+
+def _ssv_document(name: str, params: list, units: dict) -> bytes:
+    """An ssv:ParameterSet; ``params`` = [(name, tag, value, unit)]."""
+    root = ET.Element(_q("ssv", "ParameterSet"), {"version": "1.0", "name": name})
+    ps = ET.SubElement(root, _q("ssv", "Parameters"))
+    used = []
+    for pname, tag, value, unit in params:
+        p = ET.SubElement(ps, _q("ssv", "Parameter"), {"name": pname})
+        attrs = {"value": value}
+        if unit:
+            attrs["unit"] = unit
+            if unit not in used:
+                used.append(unit)
+        ET.SubElement(p, _q("ssv", tag), attrs)
+    if used and all(u in units for u in used):
+        us = ET.SubElement(root, _q("ssv", "Units"))
+        for u in used:
+            _unit_element(us, u, units[u])
+    return _pretty(root)
+
+
+def _unit_element(parent, name, definition):
+    exps, fac, off = definition
+    u = ET.SubElement(parent, _q("ssc", "Unit"), {"name": name})
+    attrs = {k: str(e) for k, e in exps.items()}
+    if fac != 1.0:
+        attrs["factor"] = _fmt(fac)
+    if off != 0.0:
+        attrs["offset"] = _fmt(off)
+    ET.SubElement(u, _q("ssc", "BaseUnit"), attrs)
+
+
+def _pretty(root) -> bytes:
+    return parseString(ET.tostring(root, encoding="UTF-8")).toprettyxml(indent="  ", encoding="UTF-8")
+
+
+def _raw_tables(definition: SystemDefinition) -> dict:
+    """The [master] and [output] tables as written in the system file (future keys included)."""
+    try:
+        doc = tomllib.loads(definition.source_text)
+    except tomllib.TOMLDecodeError:  # pragma: no cover - it was parsed before
+        doc = {}
+    return {k: doc[k] for k in ("master", "output") if isinstance(doc.get(k), dict)}
+
+
+def export_ssp(system, out, *, fmu_dir=None, paths: dict | None = None) -> Path:
+    """Write the system (a system file path or a :class:`SystemDefinition`) as ``out`` (.ssp).
+
+    ``paths``: component -> .fmu to use instead of building; ``fmu_dir``: build cache for the
+    built-in FMUs (as ``frb-cosim run --fmu-dir``). Returns the path written.
+    """
+    from orchestrator.cosim.master import resolve_fmu_paths
+
+    definition = system if isinstance(system, SystemDefinition) else load_system_file(system)
+    out = Path(out)
+    if out.suffix.lower() != ".ssp":
+        raise ValueError(f"the SSP file name must end in .ssp, got {out}")
+    if paths is None:
+        paths = resolve_fmu_paths(definition, fmu_dir)
+    infos = {n: read_fmu_info(paths[n]) for n in definition.components}
+    conns = _exported_connections(definition)
+
+    # one archive entry per distinct FMU file
+    sources, used_names = {}, set()
+    for n in definition.components:
+        p = Path(paths[n]).resolve()
+        if p in sources:
+            continue
+        base = infos[n].model_identifier
+        entry, k = f"resources/{base}.fmu", 1
+        while entry in used_names:
+            k += 1
+            entry = f"resources/{base}_{k}.fmu"
+        used_names.add(entry)
+        sources[p] = entry
+
+    # connectors: connection ends first, then recorded outputs
+    connectors = {n: [] for n in definition.components}
+
+    def add_connector(comp, var, where):
+        v = infos[comp].variables.get(var)
+        if v is None:
+            raise ValueError(f"{where}: FMU {infos[comp].path.name} of component {comp!r} has no "
+                             f"variable {var!r}")
+        if var not in [x.name for x in connectors[comp]]:
+            connectors[comp].append(v)
+
+    for c in conns:
+        where = f"connection {c.src} -> {c.dst}"
+        add_connector(c.src_component, c.src_variable, where)
+        add_connector(c.dst_component, c.dst_variable, where)
+    for comp, names in _recorded_outputs(definition, infos).items():
+        for var in names:
+            add_connector(comp, var, "[output] channels")
+
+    units_used = {}
+
+    def note_unit(comp, unit):
+        if unit and unit not in units_used and unit in infos[comp].units:
+            units_used[unit] = infos[comp].units[unit]
+
+    # parameter sets
+    ssv_files = {}
+    for n in definition.components:
+        params = []
+        where = f"[components.{n}.parameters]"
+        for pname, value in exported_parameters(definition, n).items():
+            v = infos[n].variables.get(pname)
+            if v is None:
+                raise ValueError(f"{where}: FMU {infos[n].path.name} has no variable {pname!r}")
+            tag, text = _typed_value(pname, value, v, where)
+            unit = v.unit if tag == "Real" else None
+            note_unit(n, unit)
+            params.append((pname, tag, text, unit))
+        if params:
+            ssv_files[n] = (f"resources/{n}.ssv", _ssv_document(n, params, infos[n].units))
+
+    # the SSD
+    name = definition.path.stem if definition.path else "system"
+    root = ET.Element(_q("ssd", "SystemStructureDescription"), {"version": "1.0", "name": name})
+    if definition.title:
+        root.set("description", definition.title)
+    root.set("generationTool", "frb-cosim ssp-export")
+    system_el = ET.SubElement(root, _q("ssd", "System"), {"name": name})
+    elements = ET.SubElement(system_el, _q("ssd", "Elements"))
+    for n, spec in definition.components.items():
+        comp = ET.SubElement(elements, _q("ssd", "Component"),
+                             {"name": n, "type": FMU_TYPE, "source": sources[Path(paths[n]).resolve()]})
+        if connectors[n]:
+            cs = ET.SubElement(comp, _q("ssd", "Connectors"))
+            for v in connectors[n]:
+                kind = v.causality if v.causality in ("input", "output", "parameter", "calculatedParameter") \
+                    else "output"
+                el = ET.SubElement(cs, _q("ssd", "Connector"), {"name": v.name, "kind": kind})
+                attrs = {}
+                if v.type == "Real" and v.unit:
+                    attrs["unit"] = v.unit
+                    note_unit(n, v.unit)
+                ET.SubElement(el, _q("ssc", v.type if v.type != "Enumeration" else "Integer"), attrs)
+        if n in ssv_files:
+            pb = ET.SubElement(comp, _q("ssd", "ParameterBindings"))
+            ET.SubElement(pb, _q("ssd", "ParameterBinding"), {"type": SSV_TYPE, "source": ssv_files[n][0]})
+    if conns:
+        ce = ET.SubElement(system_el, _q("ssd", "Connections"))
+        for c in conns:
+            ET.SubElement(ce, _q("ssd", "Connection"), {
+                "startElement": c.src_component, "startConnector": c.src_variable,
+                "endElement": c.dst_component, "endConnector": c.dst_variable})
+    if units_used:
+        ue = ET.SubElement(root, _q("ssd", "Units"))
+        for u, d in units_used.items():
+            _unit_element(ue, u, d)
+    sim = definition.simulation
+    de = ET.SubElement(root, _q("ssd", "DefaultExperiment"),
+                       {"startTime": _fmt(sim.start_time), "stopTime": _fmt(sim.stop_time)})
+    an = ET.SubElement(ET.SubElement(de, _q("ssd", "Annotations")), _q("ssc", "Annotation"),
+                       {"type": OSP_ANNOTATION})
+    alg = ET.SubElement(an, _q("osp", "Algorithm"))
+    ET.SubElement(alg, _q("osp", "FixedStepAlgorithm"), {"baseStepSize": _fmt(sim.macro_step)})
+    # frb-cosim annotation: what SSP 1.0 cannot say
+    top = ET.SubElement(ET.SubElement(root, _q("ssd", "Annotations")), _q("ssc", "Annotation"),
+                        {"type": FRB_ANNOTATION})
+    info = ET.SubElement(top, _q("frb", "System"), {"title": definition.title})
+    ET.SubElement(info, _q("frb", "Simulation"), {k: _fmt(v) for k, v in dataclasses.asdict(sim).items()})
+    for n, spec in definition.components.items():
+        attrs = {"name": n}
+        if spec.builtin:
+            attrs["builtin"] = spec.fmu
+        for key in ("station", "rotor", "housing"):
+            if getattr(spec, key) is not None:
+                attrs[key] = getattr(spec, key)
+        ET.SubElement(info, _q("frb", "Component"), attrs)
+    tables = ET.SubElement(info, _q("frb", "Tables"))
+    tables.text = toml_text(_raw_tables(definition))
+
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(out.name + ".part")
+    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+        z.writestr("SystemStructure.ssd", _pretty(root))
+        for src, entry in sources.items():
+            z.write(src, entry)
+        for entry, data in ssv_files.values():
+            z.writestr(entry, data)
+    os.replace(tmp, out)
+    return out
+
+
+# ============================================================================= reading an SSP/SSD
+
+@dataclass
+class SspComponent:
+    name: str
+    source: str                    # as written in the SSD
+    parameters: dict = field(default_factory=dict)
+    builtin: str | None = None     # from the frb-cosim annotation
+    station: str | None = None
+    rotor: str | None = None
+    housing: str | None = None
+
+
+@dataclass
+class SspSystem:
+    name: str
+    title: str
+    components: dict
+    connections: list              # (start element, start connector, end element, end connector)
+    start_time: float | None
+    stop_time: float | None
+    macro_step: float | None
+    output_interval: float | None
+    tables: dict                   # [master], [output] from the frb-cosim annotation
+    source_path: Path
+    archive: bool
+
+
+class _Source:
+    """Files of an .ssp archive or next to a plain .ssd."""
+
+    def __init__(self, path: Path):
+        self.path = path
+        self.archive = zipfile.is_zipfile(path)
+        if self.archive:
+            self.zip = zipfile.ZipFile(path)
+            self.names = set(self.zip.namelist())
+        elif path.suffix.lower() != ".ssd":
+            raise ValueError(f"{path} is neither an SSP archive (zip) nor an .ssd file")
+
+    def ssd(self) -> bytes:
+        if self.archive:
+            if "SystemStructure.ssd" not in self.names:
+                raise ValueError(f"{self.path}: the archive has no SystemStructure.ssd")
+            return self.zip.read("SystemStructure.ssd")
+        return self.path.read_bytes()
+
+    def read(self, rel: str, where: str) -> bytes:
+        rel = _relative(rel, where)
+        if self.archive:
+            if rel not in self.names:
+                raise ValueError(f"{where}: {rel} is not in {self.path.name}")
+            return self.zip.read(rel)
+        p = self.path.parent / rel
+        if not p.is_file():
+            raise ValueError(f"{where}: file {p} not found")
+        return p.read_bytes()
+
+
+def _relative(uri: str, where: str) -> str:
+    if uri.startswith("file:"):
+        uri = uri[5:].lstrip("/") if not uri.startswith("file:///") else uri[7:]
+    if re.match(r"^[a-zA-Z][a-zA-Z0-9+.-]*:", uri) or uri.startswith("/"):
+        raise ValueError(f"{where}: only relative sources are supported, got {uri!r}")
+    p = PurePosixPath(uri)
+    if ".." in p.parts:
+        raise ValueError(f"{where}: source {uri!r} leaves the archive")
+    return p.as_posix()
+
+
+def _units_of(root) -> dict:
+    out = {}
+    for u in root.findall("ssc:Unit", NS) + root.findall("ssv:Units/ssc:Unit", NS) + \
+            root.findall("ssd:Units/ssc:Unit", NS):
+        b = u.find("ssc:BaseUnit", NS)
+        fac = float(b.get("factor", "1")) if b is not None else 1.0
+        off = float(b.get("offset", "0")) if b is not None else 0.0
+        out[u.get("name")] = (fac, off)
+    return out
+
+
+def _parameter_set(ps, units: dict, where: str) -> dict:
+    """name -> Python value of an ssv:ParameterSet element (Real converted to SI by its unit)."""
+    units = dict(units, **_units_of(ps))
+    out = {}
+    for p in ps.findall("ssv:Parameters/ssv:Parameter", NS):
+        name = p.get("name")
+        typed = next(iter(p), None)
+        if name is None or typed is None:
+            raise ValueError(f"{where}: a Parameter without name or value")
+        tag = typed.tag.split("}", 1)[-1]
+        text = typed.get("value")
+        pw = f"{where}: parameter {name!r}"
+        try:
+            if tag == "Real":
+                v = float(text)
+                unit = typed.get("unit")
+                if unit in units:
+                    fac, off = units[unit]
+                    v = fac * v + off
+                if not math.isfinite(v):
+                    raise ValueError
+            elif tag in ("Integer", "Enumeration"):
+                v = int(text)
+            elif tag == "Boolean":
+                if text not in ("true", "false", "1", "0"):
+                    raise ValueError
+                v = text in ("true", "1")
+            elif tag == "String":
+                if text is None:
+                    raise ValueError
+                v = text
+            else:
+                raise ValueError(f"{pw}: type {tag} is not supported")
+        except (TypeError, ValueError) as exc:
+            if str(exc).startswith(pw):
+                raise
+            raise ValueError(f"{pw}: invalid {tag} value {text!r}") from None
+        out[name] = v
+    return out
+
+
+def _bindings(element, src: _Source, units: dict, where: str) -> dict:
+    """All parameters of an element's ParameterBindings (later bindings win), prefix applied."""
+    out = {}
+    for i, b in enumerate(element.findall("ssd:ParameterBindings/ssd:ParameterBinding", NS), 1):
+        bw = f"{where} ParameterBinding #{i}"
+        if b.find("ssd:ParameterMapping", NS) is not None:
+            raise ValueError(f"{bw}: ParameterMapping is not supported")
+        btype = b.get("type", SSV_TYPE)
+        if btype != SSV_TYPE:
+            raise ValueError(f"{bw}: parameter source type {btype!r} is not supported (only {SSV_TYPE})")
+        prefix = b.get("prefix", "")
+        sets = []
+        if b.get("source"):
+            if b.get("sourceBase", "SSD") != "SSD":
+                raise ValueError(f"{bw}: sourceBase {b.get('sourceBase')!r} is not supported")
+            try:
+                root = ET.fromstring(src.read(b.get("source"), bw))
+            except ET.ParseError as exc:
+                raise ValueError(f"{bw}: {b.get('source')} is not valid XML: {exc}") from None
+            sets.append((root, f"{bw} ({b.get('source')})"))
+        for ps in b.findall("ssd:ParameterValues/ssv:ParameterSet", NS):
+            sets.append((ps, bw))
+        for ps, w in sets:
+            for k, v in _parameter_set(ps, units, w).items():
+                out[prefix + k] = v
+    return out
+
+
+def read_ssp(path) -> SspSystem:
+    """Parse an .ssp archive or .ssd file into an :class:`SspSystem` (flat systems only)."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"SSP file {path} not found")
+    src = _Source(path)
+    try:
+        root = ET.fromstring(src.ssd())
+    except ET.ParseError as exc:
+        raise ValueError(f"{path}: SystemStructure.ssd is not valid XML: {exc}") from None
+    if root.tag != _q("ssd", "SystemStructureDescription"):
+        raise ValueError(f"{path}: not an SSP 1.0 SystemStructureDescription (root {root.tag})")
+    system = root.find("ssd:System", NS)
+    if system is None:
+        raise ValueError(f"{path}: the SSD has no System")
+    sname = system.get("name", "system")
+    units = _units_of(root)
+    if system.find("ssd:Elements/ssd:System", NS) is not None:
+        raise ValueError(f"{path}: nested systems (ssd:System inside {sname!r}) are not supported; "
+                         f"flatten the system first")
+    comps = {}
+    for c in system.findall("ssd:Elements/ssd:Component", NS):
+        name = c.get("name")
+        where = f"{path.name}: component {name!r}"
+        ctype = c.get("type", FMU_TYPE)
+        if ctype != FMU_TYPE:
+            raise ValueError(f"{where}: type {ctype!r} is not supported (only FMUs, {FMU_TYPE})")
+        if not c.get("source"):
+            raise ValueError(f"{where}: no source")
+        comps[name] = SspComponent(name, c.get("source"), _bindings(c, src, units, where))
+    if not comps:
+        raise ValueError(f"{path}: the system {sname!r} has no components")
+    # system-level bindings address '<component>.<variable>'
+    for k, v in _bindings(system, src, units, f"{path.name}: system {sname!r}").items():
+        comp, _, var = k.partition(".")
+        if comp not in comps or not var:
+            raise ValueError(f"{path.name}: system parameter {k!r} does not name a component's variable "
+                             f"(components: {', '.join(comps)})")
+        comps[comp].parameters[var] = v  # system level takes precedence
+    conns = []
+    for i, c in enumerate(system.findall("ssd:Connections/ssd:Connection", NS), 1):
+        se, sc, ee, ec = (c.get(k) for k in ("startElement", "startConnector", "endElement", "endConnector"))
+        where = f"{path.name}: connection #{i} ({se}.{sc} -> {ee}.{ec})"
+        if se is None or ee is None:
+            raise ValueError(f"{where}: connections to the system's own connectors are not supported")
+        for e in (se, ee):
+            if e not in comps:
+                raise ValueError(f"{where}: {e!r} is not a component")
+        for t in c:
+            tag = t.tag.split("}", 1)[-1]
+            if tag == "LinearTransformation":
+                if float(t.get("factor", "1")) != 1.0 or float(t.get("offset", "0")) != 0.0:
+                    raise ValueError(f"{where}: a LinearTransformation other than identity is not supported")
+            elif tag.endswith("Transformation"):
+                raise ValueError(f"{where}: {tag} is not supported")
+        conns.append((se, sc, ee, ec))
+    start = stop = step = None
+    de = root.find("ssd:DefaultExperiment", NS)
+    if de is not None:
+        start = float(de.get("startTime")) if de.get("startTime") else None
+        stop = float(de.get("stopTime")) if de.get("stopTime") else None
+        fsa = de.find("ssd:Annotations/ssc:Annotation/osp:Algorithm/osp:FixedStepAlgorithm", NS)
+        if fsa is not None and fsa.get("baseStepSize"):
+            step = float(fsa.get("baseStepSize"))
+    title, out_iv, tables = root.get("description", ""), None, {}
+    for an in root.findall("ssd:Annotations/ssc:Annotation", NS):
+        if an.get("type") != FRB_ANNOTATION:
+            continue
+        info = an.find("frb:System", NS)
+        if info is None:
+            continue
+        title = info.get("title", title)
+        s = info.find("frb:Simulation", NS)
+        if s is not None:
+            step = float(s.get("macro_step")) if s.get("macro_step") else step
+            out_iv = float(s.get("output_interval")) if s.get("output_interval") else None
+            start = start if start is not None else float(s.get("start_time", "0"))
+            stop = stop if stop is not None else float(s.get("stop_time", "0")) or None
+        for fc in info.findall("frb:Component", NS):
+            c = comps.get(fc.get("name"))
+            if c is not None:
+                c.builtin = fc.get("builtin")
+                c.station, c.rotor, c.housing = fc.get("station"), fc.get("rotor"), fc.get("housing")
+        t = info.find("frb:Tables", NS)
+        if t is not None and (t.text or "").strip():
+            try:
+                tables = tomllib.loads(t.text)
+            except tomllib.TOMLDecodeError as exc:
+                raise ValueError(f"{path.name}: the frb-cosim annotation's tables are not TOML: {exc}") from None
+    return SspSystem(sname, title, comps, conns, start, stop, step, out_iv, tables, path, src.archive)
+
+
+# ============================================================================= TOML writing
+
+def _toml_key(k: str) -> str:
+    return ".".join(p if _BARE_KEY.match(p) else json.dumps(p) for p in k.split(".")) \
+        if all(k.split(".")) else json.dumps(k)
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        if not math.isfinite(v):
+            raise ValueError(f"{v!r} cannot be written to a system file")
+        return repr(v)
+    if isinstance(v, str):
+        return json.dumps(v)  # JSON string escapes are valid TOML basic-string escapes
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{_toml_key_part(k)} = {_toml_value(x)}" for k, x in v.items()) + "}"
+    raise ValueError(f"cannot write {type(v).__name__} {v!r} to TOML")
+
+
+def _toml_key_part(k: str) -> str:
+    return k if _BARE_KEY.match(k) else json.dumps(k)
+
+
+def toml_text(tables: dict, prefix: str = "") -> str:
+    """TOML for nested dicts: scalars first, then sub-tables with [a.b] headers."""
+    lines = []
+    scalars = {k: v for k, v in tables.items() if not isinstance(v, dict)}
+    subs = {k: v for k, v in tables.items() if isinstance(v, dict)}
+    if prefix and (scalars or not subs):
+        lines.append(f"[{prefix}]")
+    for k, v in scalars.items():
+        lines.append(f"{_toml_key_part(k)} = {_toml_value(v)}")
+    if lines:
+        lines.append("")
+    for k, v in subs.items():
+        lines.append(toml_text(v, f"{prefix}.{_toml_key_part(k)}" if prefix else _toml_key_part(k)))
+    return "\n".join(lines)
+
+
+# ============================================================================= import
+
+def _component_toml(name, fmu, params, station, rotor, housing) -> list:
+    lines = [f"[components.{name}]", f"fmu = {_toml_value(fmu)}"]
+    for key, val in (("station", station), ("rotor", rotor), ("housing", housing)):
+        if val is not None:
+            lines.append(f"{key} = {_toml_value(val)}")
+    if params:
+        lines.append(f"[components.{name}.parameters]")
+        # quoted keys: FMU names are flat (a bare dotted key would do too, but not for every name)
+        lines += [f"{json.dumps(k)} = {_toml_value(v)}" for k, v in params.items()]
+    lines.append("")
+    return lines
+
+
+def _relpath(p: Path, base: Path) -> str:
+    try:
+        return Path(os.path.relpath(p, base)).as_posix()
+    except ValueError:  # another drive (Windows)
+        return p.as_posix()
+
+
+def _system_file_names(names) -> dict:
+    """SSP element name -> a component name the system file accepts (letters, digits,
+    underscore; unique)."""
+    out, used = {}, set()
+    for n in names:
+        base = re.sub(r"[^A-Za-z0-9_]", "_", n) or "component"
+        if not re.match(r"^[A-Za-z_]", base):
+            base = "c_" + base
+        cand, k = base, 1
+        while cand in used:
+            k += 1
+            cand = f"{base}_{k}"
+        used.add(cand)
+        out[n] = cand
+    return out
+
+
+def import_ssp(path, out, *, fmu_dir=None) -> Path:
+    """Write the system of an .ssp/.ssd as the system file ``out`` (TOML); returns ``out``.
+
+    FMUs inside an archive are extracted to ``fmu_dir`` (default ``<out stem>_fmus/`` next to
+    ``out``); those of a plain .ssd are referenced where they are. The written file is checked by
+    loading it with :func:`orchestrator.cosim.system_file.load_system_text`.
+    """
+    ssp = read_ssp(path)
+    rename = _system_file_names(ssp.components)
+    out = Path(out)
+    if out.suffix.lower() != ".toml":
+        raise ValueError(f"the system file name must end in .toml, got {out}")
+    out_dir = out.resolve().parent
+    out_dir.mkdir(parents=True, exist_ok=True)
+    # FMU files
+    src = _Source(ssp.source_path)
+    fmu_paths = {}
+    if ssp.archive:
+        target = Path(fmu_dir) if fmu_dir is not None else out_dir / f"{out.stem}_fmus"
+        target.mkdir(parents=True, exist_ok=True)
+        extracted = {}
+        for c in ssp.components.values():
+            rel = _relative(c.source, f"component {c.name!r}")
+            if rel not in extracted:
+                dst = target / PurePosixPath(rel).name
+                data = src.read(rel, f"component {c.name!r}")
+                if dst.exists() and dst.read_bytes() != data:
+                    dst = target / f"{c.name}_{PurePosixPath(rel).name}"
+                dst.write_bytes(data)
+                extracted[rel] = dst.resolve()
+            fmu_paths[c.name] = extracted[rel]
+    else:
+        for c in ssp.components.values():
+            p = (ssp.source_path.resolve().parent / _relative(c.source, f"component {c.name!r}")).resolve()
+            if not p.is_file():
+                raise ValueError(f"component {c.name!r}: FMU {p} not found")
+            fmu_paths[c.name] = p
+    for n, p in fmu_paths.items():
+        if not str(p).endswith(".fmu"):
+            raise ValueError(f"component {n!r}: source {p.name} does not end in .fmu")
+
+    sim_keys = {"start_time": ssp.start_time, "stop_time": ssp.stop_time, "macro_step": ssp.macro_step,
+                "output_interval": ssp.output_interval}
+    sim = {k: v for k, v in sim_keys.items() if v is not None}
+    tables = dict(ssp.tables)
+    if "master" not in tables:
+        # SSP 1.0 says nothing about the algorithm; the SSP runners known here (fmpy.ssp,
+        # libcosim's fixed-step algorithm) step every FMU from the outputs at the step start
+        tables["master"] = {"algorithm": "jacobi"}
+
+    def render(with_stations: bool, explicit: list) -> str:
+        lines = []
+        if ssp.title:
+            lines.append(f"title = {_toml_value(ssp.title)}")
+        lines.append(f"# imported from {ssp.source_path.name} by frb-cosim ssp-import")
+        if ssp.macro_step is None:
+            lines.append("# the SSP gives no macro step: [simulation] macro_step is the default")
+        for n, m in rename.items():
+            if n != m:
+                lines.append(f"# SSP component {n!r} is component {m!r} here")
+        lines.append("")
+        for c in ssp.components.values():
+            st = c.station if with_stations else None
+            rotor = rename.get(c.rotor, c.rotor) if st else None
+            housing = rename.get(c.housing, c.housing) if with_stations and c.housing else None
+            lines += _component_toml(rename[c.name], _relpath(fmu_paths[c.name], out_dir), c.parameters,
+                                     st, rotor, housing)
+        for se, sc, ee, ec in explicit:
+            lines += ["[[connection]]", f"from = {_toml_value(rename[se] + '.' + sc)}",
+                      f"to = {_toml_value(rename[ee] + '.' + ec)}", ""]
+        lines.append(toml_text({"simulation": sim}))
+        lines.append(toml_text(tables))
+        return "\n".join(lines)
+
+    all_conns = list(ssp.connections)
+    text = None
+    if any(c.station or c.housing for c in ssp.components.values()):
+        # let the auto-wiring recreate what it can; keep the rest explicit
+        trial = load_system_text(render(True, []), name=str(out), base_dir=out_dir)
+        auto = {(c.src_component, c.src_variable, c.dst_component, c.dst_variable)
+                for c in trial.connections if trial.master.linear_implicit or c.kind != "linearization"}
+        given = {(rename[a], b, rename[c], d) for a, b, c, d in all_conns}
+        if auto <= given:
+            text = render(True, [c for c in all_conns if (rename[c[0]], c[1], rename[c[2]], c[3]) not in auto])
+    if text is None:
+        text = render(False, all_conns)
+    load_system_text(text, name=str(out), base_dir=out_dir)  # what we write must load
+    out.write_text(text, encoding="utf-8")
+    return out
+
+
+# ============================================================================= fmpy.ssp helper
+
+def fmpy_parameter_set(path):
+    """The bindings of an .ssp as the ``parameter_set`` of ``fmpy.ssp.simulation.simulate_ssp``.
+
+    fmpy 0.3's SSP runner does not apply the SSD's ParameterBindings itself and sets Real, Integer
+    and Boolean values only (a Boolean from an SSV string would always come out true); this gives
+    it names ``<component>.<variable>`` with Python values. A String parameter is an error naming
+    it (fmpy.ssp cannot set it), and so is a component name that starts another one (fmpy.ssp
+    assigns parameters by name prefix).
+    """
+    from fmpy.ssp.ssd import Parameter, ParameterSet
+
+    ssp = read_ssp(path)
+    names = list(ssp.components)
+    for a in names:
+        for b in names:
+            if a != b and b.startswith(a):
+                raise ValueError(f"components {a!r} and {b!r}: fmpy.ssp matches parameters to components "
+                                 f"by name prefix and would give {b!r}'s parameters to {a!r}; rename one")
+    ps = ParameterSet(name="bindings")
+    for c in ssp.components.values():
+        for k, v in c.parameters.items():
+            if isinstance(v, str):
+                raise ValueError(f"parameter {c.name}.{k} = {v!r} is a String, which fmpy.ssp cannot set")
+            t = "Boolean" if isinstance(v, bool) else "Integer" if isinstance(v, int) else "Real"
+            ps.parameters.append(Parameter(name=f"{c.name}.{k}", type=t, value=float(v) if t != "Integer" else v))
+    return ps
