@@ -114,7 +114,8 @@ def element_matrices(length, E, G, rho, outer_diameter, inner_diameter=0.0):
     Omega [rad/s].  The gyroscopic matrix follows from the spin kinetic energy
     T_spin = Omega * integral(2 rho I * dtheta_x/dt * theta_y dz) (polar inertia per
     length 2 rho I): in plane coordinates G = [[0, 2 Mr], [-2 Mr, 0]] where Mr is
-    the planar rotary-inertia matrix (Friswell et al. eq. 5.x).
+    the planar rotary-inertia matrix of :func:`_planar` (Nelson 1980: the gyroscopic matrix
+    of the Timoshenko element is twice its rotary-inertia matrix, coupled across the planes).
     """
     for name, val in (("length", length), ("E", E)):
         if not (val > 0.0 and math.isfinite(val)):
@@ -148,7 +149,7 @@ def element_matrices(length, E, G, rho, outer_diameter, inner_diameter=0.0):
 def disk_matrices(mass, Id, Ip):
     """4x4 (M, G) of a rigid disk at a node: diag(m, m, Id, Id), gyroscopic Ip.
 
-    Equations (Friswell et al. eq. 5.x): Id thdd_x + Omega Ip thd_y = M_x,
+    Equations of a rigid disk (Friswell et al. 2010, ch. 5): Id thdd_x + Omega Ip thd_y = M_x,
     Id thdd_y - Omega Ip thd_x = M_y.  mass [kg], Id, Ip [kg m^2].
     """
     M = np.diag([mass, mass, Id, Id]).astype(float)

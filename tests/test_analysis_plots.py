@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from orchestrator.analysis import analysis_plots as ap
+from orchestrator.analysis.spectra import amplitude_spectrogram
 from orchestrator.analysis import runup as ra
 
 from test_runup_analysis import add_whirl, base_channels, runup, write_synthetic
@@ -19,18 +20,18 @@ def test_spectrogram_amplitudes_and_whirl_direction():
     fs, f0 = 20000.0, 437.0
     t = np.arange(0.0, 0.5, 1 / fs)
     speed = np.full_like(t, 1000.0)
-    _, _, fr, amp = ap.spectrogram(t, 3.0 * np.cos(2 * np.pi * f0 * t), speed, window_s=0.05)
+    _, _, fr, amp = amplitude_spectrogram(t, 3.0 * np.cos(2 * np.pi * f0 * t), speed, window_s=0.05)
     k = np.argmax(amp[3])
     assert fr[k] == pytest.approx(f0, abs=fs / 4096)
     assert amp[3, k] == pytest.approx(3.0, rel=0.16)            # Hann scalloping <= 1.42 dB
     z = 2.0 * np.exp(2j * np.pi * f0 * t) + 0.5 * np.exp(-2j * np.pi * 2 * f0 * t)
-    _, _, fr, amp = ap.spectrogram(t, z, speed, window_s=0.05)
+    _, _, fr, amp = amplitude_spectrogram(t, z, speed, window_s=0.05)
     pos, neg = fr > 0, fr < 0
     assert fr[pos][np.argmax(amp[3][pos])] == pytest.approx(f0, abs=10)
     assert fr[neg][np.argmax(amp[3][neg])] == pytest.approx(-2 * f0, abs=10)
     assert amp[3][pos].max() == pytest.approx(2.0, rel=0.16)
     assert amp[3][neg].max() == pytest.approx(0.5, rel=0.16)
-    assert ap.spectrogram(t[:10], z[:10], speed[:10], window_s=0.05) is None
+    assert amplitude_spectrogram(t[:10], z[:10], speed[:10], window_s=0.05) is None
 
 
 def test_decimate_keeps_the_envelope():

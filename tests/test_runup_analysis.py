@@ -17,6 +17,8 @@ import pytest
 
 from orchestrator.cosim.results import ResultWriter
 from orchestrator.analysis import runup as ra
+from orchestrator.analysis.run_data import AnalysisError
+from orchestrator.analysis.spectra import auto_window
 
 FS = 20000.0          # sample rate [Hz] (output interval 50 us, as in the examples)
 C_I, C_O = 10e-6, 30e-6
@@ -253,7 +255,7 @@ def test_total_instability(tmp_path):
     kinds = [r["kind"] for r in res["ranges"]]
     assert kinds == ["synchronous", "Sub3", "TotalInstability"], ra.format_table(res)
     ti = _only(res, "TotalInstability")
-    T = ra.auto_window(t, f_j)
+    T = auto_window(t, f_j)
     s3 = _only(res, "Sub3")     # ends where TI starts: no sidelobe of the TI line counts as whirl
     assert abs(s3["onset_time_s"] - 0.5) <= 0.25 * T and abs(s3["end_time_s"] - t_ti) <= 0.25 * T
     assert s3["frequency_ratio"] == pytest.approx(0.9 * 0.5 * rho, rel=0.01)
@@ -314,12 +316,12 @@ def test_failed_short_run_and_bad_input(tmp_path):
         ra.analyze(tmp_path / "missing")
     # no shaft speed channel
     del ch["rotor.omega"]
-    with pytest.raises(ra.AnalysisError, match="rotor.omega"):
+    with pytest.raises(AnalysisError, match="rotor.omega"):
         ra.analyze(write_synthetic(tmp_path / "nospeed", t, ch))
     bogus = tmp_path / "bogus"
     bogus.mkdir()
     (bogus / "results.h5").write_text("not an HDF5 file")
-    with pytest.raises(ra.AnalysisError, match="cannot read .* as frb-cosim results"):
+    with pytest.raises(AnalysisError, match="cannot read .* as frb-cosim results"):
         ra.analyze(bogus)
     with pytest.raises(ValueError, match="unknown analysis option"):
         ra.analyze(out, threshold=0.3)
@@ -367,7 +369,7 @@ def test_sub1_to_sub2_bifurcation_is_a_frequency_jump(tmp_path):
     for b in ("left", "right"):
         add_whirl(ch, b, t, 0.62, 100.0, 1000.0, 3e-6, t_jump, 1.4, 0.2)
     res = ra.analyze(write_synthetic(tmp_path / "jump", t, ch))
-    T = ra.auto_window(t, f_j)
+    T = auto_window(t, f_j)
     s1, s2 = _only(res, "Sub1"), _only(res, "Sub2")
     assert abs(s1["onset_time_s"] - 0.3) <= 0.25 * T and abs(s2["end_time_s"] - 1.4) <= 0.25 * T
     assert abs(s1["end_time_s"] - t_jump) <= 0.5 * T and s2["onset_time_s"] == pytest.approx(s1["end_time_s"])
@@ -406,7 +408,7 @@ def test_outer_whirl_handing_over_to_total_instability_at_a_close_frequency(tmp_
         ch[f"{b}.inner.eps"] = np.where(gt > 0, 0.93, 0.3)
         ch[f"{b}.outer.eps"] = np.where(gt > 0, 0.95, np.where(g3 > 0, 0.6, 0.2))
     res = ra.analyze(write_synthetic(tmp_path, t, ch))
-    T = ra.auto_window(t, f_j)
+    T = auto_window(t, f_j)
     s3, ti = _only(res, "Sub3"), _only(res, "TotalInstability")
     assert abs(s3["onset_time_s"] - 0.2) <= 0.25 * T, ra.format_table(res)
     assert abs(s3["end_time_s"] - 0.5) <= 0.5 * T and abs(ti["onset_time_s"] - 0.5) <= 0.5 * T, ra.format_table(res)

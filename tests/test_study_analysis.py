@@ -9,7 +9,7 @@ import pytest
 from orchestrator.study.analyze import analyze_study
 from orchestrator.study.response_surface import fit_surface, predict, surface_terms
 from orchestrator.study.runner import write_table
-from orchestrator.study.som import map_shape, study_som, train_som
+from orchestrator.study.som import map_shape, train_som
 
 
 def test_quadratic_surface_recovers_known_coefficients():
@@ -55,7 +55,7 @@ def _study_dir(tmp_path):
     meta = {"parameters": ["x", "y"], "numeric_parameters": ["x", "y"], "responses": ["R1", "R2"],
             "bounds": {"x": [1.0, 3.0], "y": [10.0, 20.0]}, "scales": {"x": "linear", "y": "linear"},
             "title": "synthetic"}
-    from orchestrator.study.study_file import run_id
+    from orchestrator.study.sampling import run_id
 
     records = {}
     for i, v in enumerate(design):

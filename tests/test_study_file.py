@@ -11,7 +11,9 @@ except ModuleNotFoundError:  # pragma: no cover
     import tomli as tomllib
 
 from fmu_rotor.rotor_file import DEFAULT_ROTOR_FILE, load_rotor_file
-from orchestrator.study.study_file import (apply_values, dump_toml, load_study_file, load_study_text, run_id)
+from orchestrator.cosim.toml_writer import dump_toml
+from orchestrator.study.sampling import run_id
+from orchestrator.study.study_file import apply_values, load_study_file, load_study_text
 
 ROOT = Path(__file__).resolve().parents[1]
 

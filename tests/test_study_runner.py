@@ -3,7 +3,6 @@ purpose, resume, retry, timeout and a crashing run process."""
 import json
 import os
 import stat
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -11,7 +10,8 @@ import pytest
 
 from orchestrator.study import runner
 from orchestrator.study.runner import execute_run, load_study_table, run_study
-from orchestrator.study.study_file import load_study_text, run_id
+from orchestrator.study.sampling import run_id
+from orchestrator.study.study_file import load_study_text
 
 # 200 macro steps of the default turbocharger (about 2 s per run process, start-up included)
 STUDY = """

@@ -1,6 +1,6 @@
 """The plots of issue 6 (matplotlib Agg; each written as PNG and PDF).
 
-* :func:`spectrogram` / :func:`plot_waterfall`: spectrum cascade of any channel against shaft
+* :func:`plot_waterfall` (spectra of :func:`.spectra.amplitude_spectrogram`): spectrum cascade of any channel against shaft
   speed, as a 3-D waterfall and a top view side by side (seed 002 Fig. 7 b, c), with the 1x and
   0.5x order lines and, optionally, the classified sub-synchronous peaks;
 * eccentricities of all films, ring speed ratios, effective angular velocities (inner/outer
@@ -19,6 +19,8 @@ import math
 from pathlib import Path
 
 import numpy as np
+
+from orchestrator.analysis.spectra import amplitude_spectrogram as spectrogram
 
 KIND_COLORS = {"synchronous": "0.85", "Sub1": "tab:orange", "Sub2": "tab:green", "Sub3": "tab:purple",
                "TotalInstability": "tab:red"}
@@ -49,43 +51,6 @@ def save(fig, stem: Path, formats=FORMATS) -> list[Path]:
 
 
 # ------------------------------------------------------------------------------------ spectra
-
-def spectrogram(t, x, speed_hz, window_s=None, overlap=0.75, max_windows=400):
-    """Short-time amplitude spectra of a channel (Hann windows, window mean removed).
-
-    Real ``x``: one-sided amplitude spectrum (a tone A cos(2 pi f t) shows A).  Complex ``x``
-    (x + i y): two-sided, negative frequencies = backward whirl (A e^{i 2 pi f t} shows A at +f).
-    Returns (t_c [s], speed [Hz] per window, freqs [Hz], amplitude (windows, freqs)); None if the
-    record is shorter than one window."""
-    from orchestrator.analysis.runup import auto_window, uniform
-
-    t = np.asarray(t, dtype=float)
-    tu, (xu, su), dt = uniform(t, np.asarray(x), np.asarray(speed_hz, dtype=float))
-    T = window_s or auto_window(tu, su)
-    n = int(round(T / dt))
-    if n < 16 or n > len(tu):
-        return None
-    hop = max(1, int(round(n * (1 - overlap))))
-    starts = np.arange(0, len(tu) - n + 1, hop)
-    if len(starts) > max_windows:
-        starts = starts[np.linspace(0, len(starts) - 1, max_windows).round().astype(int)]
-    hann = np.hanning(n + 2)[1:-1]
-    idx = starts[:, None] + np.arange(n)[None, :]
-    seg = xu[idx]
-    seg = seg - seg.mean(axis=1, keepdims=True)
-    nfft = 1 << int(math.ceil(math.log2(2 * n)))
-    if np.iscomplexobj(seg):
-        S = np.fft.fftshift(np.fft.fft(seg * hann, n=nfft, axis=1), axes=1)
-        freqs = np.fft.fftshift(np.fft.fftfreq(nfft, dt))
-        amp = np.abs(S) / hann.sum()
-    else:
-        S = np.fft.rfft(seg * hann, n=nfft, axis=1)
-        freqs = np.fft.rfftfreq(nfft, dt)
-        amp = 2.0 * np.abs(S) / hann.sum()
-        amp[:, 0] *= 0.5
-    sp = (su[idx] * hann).sum(axis=1) / hann.sum()
-    return tu[starts] + 0.5 * (n - 1) * dt, sp, freqs, amp
-
 
 def pool_columns(freqs, amp, n_max=900):
     """At most n_max frequency columns for display: the maximum over groups of adjacent bins (a

@@ -149,9 +149,9 @@ def standard_plots(results_dir) -> list[Path]:
 def waterfall(t, signal, speed_hz, *, n_windows: int = 80, title: str = "", plt=None):
     """Top-view spectrum cascade: amplitude spectra of Hann-windowed blocks against the mean
     shaft speed of each block, with the 1x and 0.5x order lines; None if the record is too short.
-    The spectra are those of orchestrator.analysis.analysis_plots.spectrogram (window 1/sqrt(shaft
+    The spectra are those of orchestrator.analysis.spectra.amplitude_spectrogram (window 1/sqrt(shaft
     acceleration), docs/analysis.md); ``frb-cosim analyze --plots`` draws the full set."""
-    from orchestrator.analysis.analysis_plots import spectrogram
+    from orchestrator.analysis.spectra import amplitude_spectrogram as spectrogram
 
     plt = plt or _mpl()
     if len(t) < 64:

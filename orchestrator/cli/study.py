@@ -58,7 +58,8 @@ def register(subparsers) -> None:
 
 def cmd_study(args) -> int:
     from orchestrator.study.runner import run_study
-    from orchestrator.study.study_file import load_study_file, run_id
+    from orchestrator.study.sampling import run_id
+    from orchestrator.study.study_file import load_study_file
 
     path = Path(args.study_file)
     study = load_study_file(path)

@@ -41,7 +41,8 @@ from pathlib import Path
 
 from orchestrator.study.single_run import RECORD as CHILD_RECORD
 from orchestrator.study.single_run import SPEC, write_record
-from orchestrator.study.study_file import StudyDefinition, run_id
+from orchestrator.study.sampling import run_id
+from orchestrator.study.study_file import StudyDefinition
 
 STUDY_META = "study.json"
 STUDY_TABLE = "study.parquet"

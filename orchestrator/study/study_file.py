@@ -23,10 +23,8 @@ Errors name the key and its table, like orchestrator.cosim.system_file does.
 from __future__ import annotations
 
 import hashlib
-import itertools
 import json
 import math
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -35,8 +33,12 @@ try:  # Python 3.11+
 except ModuleNotFoundError:  # pragma: no cover - Python 3.10
     import tomli as tomllib  # type: ignore
 
+from orchestrator.analysis.options import SUB_KINDS as RANGE_KINDS  # Sub1, Sub2, Sub3, TotalInstability
 from orchestrator.cosim.system_file import (DEFAULT_SYSTEM_FILE, SystemDefinition, _check_keys,
-                                      load_system_file, load_system_text, parse_toml)
+                                            load_system_file, parse_toml)
+from orchestrator.cosim.toml_writer import dump_toml
+from orchestrator.study.doc_paths import format_path, get_path, parse_path, set_path
+from orchestrator.study.sampling import sample
 
 METHODS = ("full_factorial", "latin_hypercube", "monte_carlo")
 SCALES = ("linear", "log")
@@ -47,7 +49,6 @@ SCALES = ("linear", "log")
 STUDY_OUTPUT_INTERVAL_S = 1.0e-4
 
 #: Responses of ``frb-cosim analyze`` (docs/analysis contract). ``<b>`` is a bearing component.
-from orchestrator.analysis.runup import SUB_KINDS as RANGE_KINDS  # noqa: E402 - Sub1, Sub2, Sub3, TotalInstability
 RANGE_RESPONSES = ("amplitude_m", "duration_s", "onset_speed_hz", "end_speed_hz")
 GLOBAL_RESPONSES = ("synchronous.amplitude_m", "eps_max", "h_min_m", "power_loss_max_W", "power_loss_mean_W")
 BEARING_RESPONSES = ("eps_max.<b>.inner", "eps_max.<b>.outer", "h_min_m.<b>.inner", "h_min_m.<b>.outer",
@@ -63,7 +64,6 @@ _PARAM = ("range", "levels", "scale", "n_levels", "targets")
 _SAMPLING = ("method", "n_samples", "seed", "levels")
 _SIM = ("stop_time", "macro_step", "output_interval")
 _RUN = ("timeout_s",)
-_SEGMENT = re.compile(r"^([A-Za-z_][A-Za-z0-9_\-]*)((?:\[\d+\])*)$")
 
 
 # ------------------------------------------------------------------------------------ types
@@ -205,52 +205,6 @@ def response_names(bearings) -> list[str]:
     for b in bearings:
         out += [r.replace("<b>", b) for r in BEARING_RESPONSES]
     return out
-
-
-def parse_path(text: str, where: str) -> tuple:
-    """'unbalance[0].magnitude' -> ('unbalance', 0, 'magnitude')."""
-    out: list = []
-    if not text:
-        raise ValueError(f"{where}: empty path after ':'")
-    for seg in text.split("."):
-        m = _SEGMENT.match(seg)
-        if not m:
-            raise ValueError(f"{where}: {seg!r} in {text!r} is not a key or key[index]")
-        out.append(m.group(1))
-        out += [int(i) for i in re.findall(r"\[(\d+)\]", m.group(2))]
-    return tuple(out)
-
-
-def format_path(path: tuple) -> str:
-    s = ""
-    for p in path:
-        s += f"[{p}]" if isinstance(p, int) else (("." if s else "") + p)
-    return s
-
-
-def get_path(doc, path: tuple, where: str):
-    node = doc
-    for i, p in enumerate(path):
-        here = format_path(path[:i + 1])
-        if isinstance(p, int):
-            if not isinstance(node, list):
-                raise ValueError(f"{where}: {format_path(path[:i])} is not an array (cannot take [{p}])")
-            if p >= len(node):
-                raise ValueError(f"{where}: {here} does not exist ({format_path(path[:i])} has {len(node)} entries)")
-            node = node[p]
-        else:
-            if not isinstance(node, dict) or p not in node:
-                keys = ", ".join(node) if isinstance(node, dict) else "none: not a table"
-                raise ValueError(f"{where}: {here} does not exist (keys there: {keys})")
-            node = node[p]
-    return node
-
-
-def set_path(doc, path: tuple, value) -> None:
-    node = doc
-    for p in path[:-1]:
-        node = node[p]
-    node[path[-1]] = value
 
 
 # ------------------------------------------------------------------------------------ parsing
@@ -405,7 +359,7 @@ def load_study_text(text: str, name: str = "<string>", base_dir=None, _path=None
     adoc = doc.get("analysis", {})
     if not isinstance(adoc, dict):
         raise ValueError("analysis in the study file must be a table ([analysis], options of analyze())")
-    from orchestrator.analysis.runup import options_from
+    from orchestrator.analysis.options import options_from
 
     try:
         options_from(**adoc)
@@ -556,44 +510,6 @@ def _target(text: str, where: str, system: SystemDefinition) -> Target:
     return Target(comp, param, path, str(base))
 
 
-# ------------------------------------------------------------------------------------ sampling
-
-def sample(parameters, sampling: Sampling) -> list[dict]:
-    """The plan, one dict per run. Full factorial: every combination of the levels, the last
-    parameter varying fastest. Latin hypercube (scipy.stats.qmc.LatinHypercube, seeded) and Monte
-    Carlo (numpy default_rng, seeded): points of the unit hypercube mapped onto each range (log
-    spaced for scale = "log") or onto the levels (index floor(u n))."""
-    import numpy as np
-
-    params = list(parameters)
-    if sampling.method == "full_factorial":
-        grid = itertools.product(*[p.factorial_levels() for p in params])
-        return [{p.name: v for p, v in zip(params, combo)} for combo in grid]
-    d = len(params)
-    if sampling.method == "latin_hypercube":
-        from scipy.stats import qmc
-
-        u = qmc.LatinHypercube(d=d, seed=sampling.seed).random(sampling.n_samples)
-    elif sampling.method == "monte_carlo":
-        u = np.random.default_rng(sampling.seed).random((sampling.n_samples, d))
-    else:  # pragma: no cover - checked when parsing
-        raise ValueError(f"unknown sampling method {sampling.method!r}")
-    return [{p.name: p.from_unit(float(u[i, j])) for j, p in enumerate(params)} for i in range(u.shape[0])]
-
-
-def run_id(values: dict) -> str:
-    """Stable id of a run from its parameter values (names and values, order-free): the same point
-    of a design gets the same id in every session, so a study can resume."""
-    canon = json.dumps({k: _canon(v) for k, v in sorted(values.items())}, sort_keys=True)
-    return "r" + hashlib.sha256(canon.encode()).hexdigest()[:12]
-
-
-def _canon(v):
-    if isinstance(v, float):
-        return repr(float(v))
-    return v
-
-
 # ------------------------------------------------------------------------------------ one run's system
 
 def apply_values(study: StudyDefinition, values: dict, run_dir) -> tuple[SystemDefinition, dict]:
@@ -630,57 +546,3 @@ def apply_values(study: StudyDefinition, values: dict, run_dir) -> tuple[SystemD
         written[str(dst)] = e["base"]
     sim = dataclasses.replace(d.simulation, **study.simulation)
     return dataclasses.replace(d, components=comps, simulation=sim), written
-
-
-# ------------------------------------------------------------------------------------ TOML writer
-
-def dump_toml(doc: dict) -> str:
-    """Serialize a parsed TOML document (tables, arrays of tables, scalars, arrays) back to TOML;
-    ``tomllib.loads(dump_toml(d)) == d`` for the documents tomllib produces (dates excepted)."""
-    lines: list[str] = []
-    _dump_table(doc, (), lines)
-    return "\n".join(lines).strip() + "\n"
-
-
-def _key(k: str) -> str:
-    return k if re.match(r"^[A-Za-z0-9_\-]+$", k) else json.dumps(k)
-
-
-def _scalar(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        if math.isnan(v):
-            return "nan"
-        if math.isinf(v):
-            return "inf" if v > 0 else "-inf"
-        return repr(v)
-    if isinstance(v, str):
-        return json.dumps(v)
-    if isinstance(v, list):
-        return "[" + ", ".join(_scalar(x) for x in v) + "]"
-    if isinstance(v, dict):
-        return "{" + ", ".join(f"{_key(k)} = {_scalar(x)}" for k, x in v.items()) + "}"
-    raise ValueError(f"cannot write {type(v).__name__} value {v!r} as TOML")
-
-
-def _is_table_array(v) -> bool:
-    return isinstance(v, list) and bool(v) and all(isinstance(x, dict) for x in v)
-
-
-def _dump_table(table: dict, prefix: tuple, lines: list) -> None:
-    for k, v in table.items():
-        if not isinstance(v, dict) and not _is_table_array(v):
-            lines.append(f"{_key(k)} = {_scalar(v)}")
-    for k, v in table.items():
-        name = prefix + (k,)
-        if isinstance(v, dict):
-            lines += ["", "[" + ".".join(_key(x) for x in name) + "]"]
-            _dump_table(v, name, lines)
-        elif _is_table_array(v):
-            for item in v:
-                lines += ["", "[[" + ".".join(_key(x) for x in name) + "]]"]
-                _dump_table(item, name, lines)
-
