@@ -225,8 +225,22 @@ def load_study_text(text: str, name: str = "<string>", base_dir=None, _path=None
     title = doc.get("title", "")
     if not isinstance(title, str):
         raise ValueError(f"title in the study file must be a string, got {title!r}")
+    system_path, system = _system(doc, base)
+    sim = _simulation(doc, system)
+    parameters, seen_targets = _parameters(doc, system)
+    fixed = _fixed(doc, system, seen_targets)
+    sampling, parameters = _sampling(doc, parameters)
+    responses = _responses(doc, system)
+    adoc, timeout = _run_settings(doc)
+    study = StudyDefinition(_path, text, title or system.title, system, Path(system_path), tuple(parameters),
+                            sampling, tuple(responses), sim, dict(adoc),
+                            None if timeout is None else float(timeout), tuple(fixed), base)
+    study.design()  # sampling errors now, not at run time
+    return study
 
-    # ---- system
+
+def _system(doc: dict, base: Path):
+    """``system``: the path of the system file (or "default") and its parsed definition."""
     sysref = doc.get("system", "default")
     if not isinstance(sysref, str) or not sysref:
         raise ValueError(f"system in the study file must be a path to a system file or \"default\", got {sysref!r}")
@@ -241,8 +255,11 @@ def load_study_text(text: str, name: str = "<string>", base_dir=None, _path=None
         system = load_system_file(system_path)
     except ValueError as exc:
         raise ValueError(f"system file {system_path} (system in the study file): {exc}") from None
+    return system_path, system
 
-    # ---- simulation overrides
+
+def _simulation(doc: dict, system: SystemDefinition) -> dict:
+    """``[simulation]``: stop time, macro step and output interval of every run."""
     sdoc = doc.get("simulation", {})
     if not isinstance(sdoc, dict):
         raise ValueError("simulation in the study file must be a table ([simulation])")
@@ -261,8 +278,11 @@ def load_study_text(text: str, name: str = "<string>", base_dir=None, _path=None
     if sim["output_interval"] < sim["macro_step"] * (1 - 1e-9):
         raise ValueError(f"output_interval in [simulation] ({sim['output_interval']}) must not be smaller "
                          f"than macro_step ({sim['macro_step']})")
+    return sim
 
-    # ---- parameters
+
+def _parameters(doc: dict, system: SystemDefinition):
+    """``[parameters]``: the varied parameters, and which parameter sets each target."""
     pdoc = doc.get("parameters")
     if not isinstance(pdoc, dict) or not pdoc:
         raise ValueError("[parameters] is missing or empty: give at least one parameter, e.g. "
@@ -283,8 +303,11 @@ def load_study_text(text: str, name: str = "<string>", base_dir=None, _path=None
         if ":" in t and t.split(":")[0] in seen_targets:
             raise ValueError(f"[parameters.\"{owner}\"] edits {t.split(':')[0]} while "
                              f"[parameters.\"{seen_targets[t.split(':')[0]]}\"] replaces it")
+    return parameters, seen_targets
 
-    # ---- fixed values
+
+def _fixed(doc: dict, system: SystemDefinition, seen_targets: dict) -> list:
+    """``[fixed]``: (target, value) set in every run; a target may not also be varied."""
     fdoc = doc.get("fixed", {})
     if not isinstance(fdoc, dict):
         raise ValueError("fixed in the study file must be a table ([fixed], \"component.parameter\" = value)")
@@ -300,8 +323,11 @@ def load_study_text(text: str, name: str = "<string>", base_dir=None, _path=None
             raise ValueError(f"{where} is a value in a file; it takes a number, got {v!r}")
         seen_targets[t.text] = "[fixed]"
         fixed.append((t, v))
+    return fixed
 
-    # ---- sampling
+
+def _sampling(doc: dict, parameters: list):
+    """``[sampling]``: the design method; a full factorial gives each ranged parameter its levels."""
     sdoc = doc.get("sampling")
     if not isinstance(sdoc, dict):
         raise ValueError("[sampling] is missing: give method = \"full_factorial\", \"latin_hypercube\" "
@@ -338,8 +364,11 @@ def load_study_text(text: str, name: str = "<string>", base_dir=None, _path=None
             if p.n_levels is not None:
                 raise ValueError(f"n_levels in [parameters.\"{p.name}\"] applies to full_factorial only")
     sampling = Sampling(method, n_samples, seed, levels)
+    return sampling, parameters
 
-    # ---- responses
+
+def _responses(doc: dict, system: SystemDefinition) -> list:
+    """``responses``: names of analyze() results, ``<b>`` expanded over the bearing components."""
     bearings = bearing_components(system)
     rdoc = doc.get("responses", list(DEFAULT_RESPONSES))
     if not isinstance(rdoc, list) or not rdoc or not all(isinstance(r, str) for r in rdoc):
@@ -354,8 +383,11 @@ def load_study_text(text: str, name: str = "<string>", base_dir=None, _path=None
                                  f"system; known: {', '.join(known)}")
             if e not in responses:
                 responses.append(e)
+    return responses
 
-    # ---- analysis options and run settings
+
+def _run_settings(doc: dict):
+    """``[analysis]`` (options of analyze(), checked now) and ``[run]`` (timeout_s)."""
     adoc = doc.get("analysis", {})
     if not isinstance(adoc, dict):
         raise ValueError("analysis in the study file must be a table ([analysis], options of analyze())")
@@ -372,12 +404,7 @@ def load_study_text(text: str, name: str = "<string>", base_dir=None, _path=None
     timeout = rundoc.get("timeout_s")
     if timeout is not None and (not _is_number(timeout) or timeout <= 0):
         raise ValueError(f"timeout_s in [run] must be a number > 0 [s], got {timeout!r}")
-
-    study = StudyDefinition(_path, text, title or system.title, system, Path(system_path), tuple(parameters),
-                            sampling, tuple(responses), sim, dict(adoc),
-                            None if timeout is None else float(timeout), tuple(fixed), base)
-    study.design()  # sampling errors now, not at run time
-    return study
+    return adoc, timeout
 
 
 def _flatten(d: dict, prefix: str = "") -> dict:
