@@ -283,8 +283,19 @@ def _build(doc: dict, source: str) -> RotorDefinition:
     title = doc.get("title", "")
     if not isinstance(title, str):
         raise ValueError("title must be a string")
+    materials = _materials(doc)
+    shaft = _shaft(doc, materials)
+    nn = len(shaft.nodes)
+    return RotorDefinition(
+        materials=materials, shaft=shaft, disks=_disks(doc, nn), bearings=_bearings(doc, nn),
+        supports=_supports(doc, nn), point_masses=_point_masses(doc, nn), unbalances=_unbalances(doc, nn),
+        probes=_probes(doc, nn), damping=_damping(doc), gravity=_gravity(doc), speed=_speed(doc), title=title,
+        source=source,
+    )
 
-    # materials
+
+def _materials(doc):
+    """``[materials.NAME]``: E, G [Pa], rho [kg/m^3] of each material."""
     mats_doc = doc.get("materials")
     if not isinstance(mats_doc, dict) or not mats_doc:
         raise ValueError("missing [materials.NAME] table (at least one material)")
@@ -298,8 +309,11 @@ def _build(doc: dict, source: str) -> RotorDefinition:
             G=_number(t["G"], f"{where} G", positive=True, allow_inf=True),
             rho=_number(t["rho"], f"{where} rho", nonneg=True),
         )
+    return materials
 
-    # shaft
+
+def _shaft(doc, materials):
+    """``[shaft]``: node positions [m], per-element diameters [m] and materials."""
     sh = doc.get("shaft")
     if sh is None:
         raise ValueError("missing [shaft] table")
@@ -330,8 +344,11 @@ def _build(doc: dict, source: str) -> RotorDefinition:
         if m not in materials:
             raise ValueError(f"[shaft] material[{i}] = '{m}' is not defined in [materials]")
     shaft = Shaft(nodes, od, idia, mats)
-    nn = len(nodes)
+    return shaft
 
+
+def _disks(doc, nn):
+    """``[[disk]]``: rigid wheels (mass [kg], Ip, Id [kg m^2]) at nodes."""
     disks = []
     for i, t in enumerate(_array_table(doc, "disk")):
         w = f"[[disk]] #{i + 1}"
@@ -344,7 +361,11 @@ def _build(doc: dict, source: str) -> RotorDefinition:
             Id=_number(t["Id"], f"{w} Id", nonneg=True),
         ))
     _unique([d.name for d in disks], "disk")
+    return tuple(disks)
 
+
+def _bearings(doc, nn):
+    """``[[bearing]]``: named bearing stations with linear coefficients."""
     bearings = []
     for i, t in enumerate(_array_table(doc, "bearing")):
         w = f"[[bearing]] #{i + 1}"
@@ -355,20 +376,32 @@ def _build(doc: dict, source: str) -> RotorDefinition:
         bearings.append(Bearing(name=name, node=_node(t["node"], f"{w} node", nn), **_coefficients(t, w)))
     _unique([b.name for b in bearings], "bearing")
     _unique([b.node for b in bearings], "bearing node")
+    return tuple(bearings)
 
+
+def _supports(doc, nn):
+    """``[[support]]``: linear supports at nodes."""
     supports = []
     for i, t in enumerate(_array_table(doc, "support")):
         w = f"[[support]] #{i + 1}"
         _check_keys(t, {"name", "node", *_COEFF_KEYS}, w, required=("node",))
         supports.append(Support(name=_string(t.get("name", f"support{i + 1}"), f"{w} name"),
                                 node=_node(t["node"], f"{w} node", nn), **_coefficients(t, w)))
+    return tuple(supports)
 
+
+def _point_masses(doc, nn):
+    """``[[point_mass]]``: lumped masses [kg] at nodes."""
     pms = []
     for i, t in enumerate(_array_table(doc, "point_mass")):
         w = f"[[point_mass]] #{i + 1}"
         _check_keys(t, {"node", "mass"}, w, required=("node", "mass"))
         pms.append(PointMass(node=_node(t["node"], f"{w} node", nn), mass=_number(t["mass"], f"{w} mass", positive=True)))
+    return tuple(pms)
 
+
+def _unbalances(doc, nn):
+    """``[[unbalance]]``: magnitude [kg m] and phase [rad] at nodes."""
     unbs = []
     for i, t in enumerate(_array_table(doc, "unbalance")):
         w = f"[[unbalance]] #{i + 1}"
@@ -376,7 +409,11 @@ def _build(doc: dict, source: str) -> RotorDefinition:
         unbs.append(Unbalance(node=_node(t["node"], f"{w} node", nn),
                               magnitude=_number(t["magnitude"], f"{w} magnitude", nonneg=True),
                               phase=_number(t.get("phase", 0.0), f"{w} phase")))
+    return tuple(unbs)
 
+
+def _probes(doc, nn):
+    """``[[probe]]``: named output points at nodes."""
     probes = []
     for i, t in enumerate(_array_table(doc, "probe")):
         w = f"[[probe]] #{i + 1}"
@@ -386,7 +423,11 @@ def _build(doc: dict, source: str) -> RotorDefinition:
             raise ValueError(f"{w} name '{name}' may only contain letters, digits and '_'")
         probes.append(Probe(name=name, node=_node(t["node"], f"{w} node", nn)))
     _unique([p.name for p in probes], "probe")
+    return tuple(probes)
 
+
+def _damping(doc):
+    """``[damping]``: rayleigh (alpha, beta), modal (ratio) or none."""
     damping = Damping()
     if "damping" in doc:
         t = doc["damping"]
@@ -411,7 +452,11 @@ def _build(doc: dict, source: str) -> RotorDefinition:
                 raise ValueError("[damping] type = \"none\" takes no other keys")
         else:
             raise ValueError(f"[damping] type must be \"rayleigh\", \"modal\" or \"none\", got {typ!r}")
+    return damping
 
+
+def _gravity(doc):
+    """``[gravity]``: g along -y or a vector [gx, gy] [m/s^2]."""
     gravity = Gravity()
     if "gravity" in doc:
         t = doc["gravity"]
@@ -425,7 +470,11 @@ def _build(doc: dict, source: str) -> RotorDefinition:
             if not isinstance(v, list) or len(v) != 2:
                 raise ValueError("[gravity] vector must be a list [gx, gy] in m/s^2")
             gravity = Gravity((_number(v[0], "[gravity] vector[0]"), _number(v[1], "[gravity] vector[1]")))
+    return gravity
 
+
+def _speed(doc):
+    """``[speed]``: the run-up profile (rad/s, s, rad/s^2)."""
     speed = Speed()
     if "speed" in doc:
         t = doc["speed"]
@@ -448,10 +497,4 @@ def _build(doc: dict, source: str) -> RotorDefinition:
         else:
             raise ValueError("[speed] end_speed differs from start_speed: give 'ramp_time' (s) or 'acceleration' (rad/s^2)")
         speed = Speed(w0, w1, ramp, t0)
-
-    return RotorDefinition(
-        materials=materials, shaft=shaft, disks=tuple(disks), bearings=tuple(bearings),
-        supports=tuple(supports), point_masses=tuple(pms), unbalances=tuple(unbs),
-        probes=tuple(probes), damping=damping, gravity=gravity, speed=speed, title=title,
-        source=source,
-    )
+    return speed
