@@ -27,7 +27,7 @@ from xml.dom.minidom import parseString
 from xml.etree import ElementTree as ET
 
 from orchestrator.fmi import pythonfmu_exit_fix, slave_support
-from orchestrator.fmi.slave_support import BUILD_INFO_FILE, UNITS, Variable, as_variables, check_declaration, units_used
+from orchestrator.fmi.slave_support import BUILD_INFO_FILE, Variable, as_variables, check_declaration, units_used
 
 SUPPORT_SOURCE = Path(slave_support.__file__)
 #: the mend of PythonFMU's linux64 binary applied to every build (see pythonfmu_exit_fix.py)
@@ -333,6 +333,57 @@ def _preflight(python: str, stage: Path, script_stem: str, model_identifier: str
                          + (proc.stdout + proc.stderr).strip()[-3000:])
 
 
+def _checked_packages(core_packages, slave_adapter: str) -> list[Path]:
+    """The core package directories (each with an __init__.py; the first holds the adapter)."""
+    pkgs = [Path(p) for p in core_packages]
+    if not pkgs:
+        raise BuildError("at least one core package is needed")
+    for p in pkgs:
+        if not (p / "__init__.py").is_file():
+            raise BuildError(f"core package {p} has no __init__.py")
+    check_slave_adapter(slave_adapter, pkgs[0])
+    return pkgs
+
+
+def _checked_extras(extra_resources) -> dict:
+    """Extra resources as {file name in resources/: source path}; names must be plain and free."""
+    if isinstance(extra_resources, Mapping):
+        extras = {str(k): Path(v) for k, v in extra_resources.items()}
+    else:
+        extras = {Path(p).name: Path(p) for p in extra_resources}
+    for name, p in extras.items():
+        if not p.is_file():
+            raise BuildError(f"extra resource {p} not found")
+        if name in (BUILD_INFO_FILE, "slavemodule.txt", "requirements.txt") or "/" in name or "\\" in name:
+            raise BuildError(f"extra resource name {name!r} is reserved or not a plain file name")
+    return extras
+
+
+def _finish_archive(built: Path, tmp_fmu: Path, model_identifier: str, variables, description: str,
+                    version: str, default_experiment) -> None:
+    """Copy pythonfmu's archive to ``tmp_fmu`` with the post-processed modelDescription.xml,
+    without __pycache__, and with the linux64 binary's exit finalizer mended."""
+    with zipfile.ZipFile(built) as zin:
+        md = zin.read("modelDescription.xml")
+        new_md = postprocess_model_description(
+            md, variables, description=description, version=version, default_experiment=default_experiment
+        )
+        with zipfile.ZipFile(tmp_fmu, "w", zipfile.ZIP_DEFLATED) as zout:
+            for item in zin.infolist():
+                if item.filename == "modelDescription.xml":
+                    zout.writestr("modelDescription.xml", new_md)
+                elif "__pycache__" in item.filename:
+                    continue
+                elif item.filename.startswith("binaries/linux64/") and item.filename.endswith(".so"):
+                    fix = pythonfmu_exit_fix.patch_exit_finalizer(zin.read(item.filename))
+                    if not fix.fixed:
+                        warnings.warn(f"{model_identifier}: {item.filename} left as built by PythonFMU, "
+                                      f"its exit finalizer was not mended: {fix.reason}", stacklevel=3)
+                    zout.writestr(item, fix.data)
+                else:
+                    zout.writestr(item, zin.read(item.filename))
+
+
 def build_fmu(
     model_identifier: str,
     slave_adapter: str,
@@ -364,22 +415,8 @@ def build_fmu(
         raise BuildError(f"model identifier {model_identifier!r} is not a valid identifier")
     variables = as_variables(variables)
     check_declaration(variables)
-    pkgs = [Path(p) for p in core_packages]
-    if not pkgs:
-        raise BuildError("at least one core package is needed")
-    for p in pkgs:
-        if not (p / "__init__.py").is_file():
-            raise BuildError(f"core package {p} has no __init__.py")
-    check_slave_adapter(slave_adapter, pkgs[0])
-    if isinstance(extra_resources, Mapping):
-        extras = {str(k): Path(v) for k, v in extra_resources.items()}
-    else:
-        extras = {Path(p).name: Path(p) for p in extra_resources}
-    for name, p in extras.items():
-        if not p.is_file():
-            raise BuildError(f"extra resource {p} not found")
-        if name in (BUILD_INFO_FILE, "slavemodule.txt", "requirements.txt") or "/" in name or "\\" in name:
-            raise BuildError(f"extra resource name {name!r} is reserved or not a plain file name")
+    pkgs = _checked_packages(core_packages, slave_adapter)
+    extras = _checked_extras(extra_resources)
     options = dict(build_options or {})
     reqs = "".join(f"{r}\n" for r in requirements)
     digest = content_hash(pkgs, slave_adapter, extras, dict(options, __requirements__=reqs), variables)
@@ -436,25 +473,7 @@ def build_fmu(
             tail = (proc.stdout + proc.stderr).strip()[-3000:]
             raise BuildError(f"pythonfmu build of {model_identifier} failed:\n{tail}")
 
-        with zipfile.ZipFile(built) as zin:
-            md = zin.read("modelDescription.xml")
-            new_md = postprocess_model_description(
-                md, variables, description=description, version=version, default_experiment=default_experiment
-            )
-            tmp_fmu = tmp / "final.fmu"
-            with zipfile.ZipFile(tmp_fmu, "w", zipfile.ZIP_DEFLATED) as zout:
-                for item in zin.infolist():
-                    if item.filename == "modelDescription.xml":
-                        zout.writestr("modelDescription.xml", new_md)
-                    elif "__pycache__" in item.filename:
-                        continue
-                    elif item.filename.startswith("binaries/linux64/") and item.filename.endswith(".so"):
-                        fix = pythonfmu_exit_fix.patch_exit_finalizer(zin.read(item.filename))
-                        if not fix.fixed:
-                            warnings.warn(f"{model_identifier}: {item.filename} left as built by PythonFMU, "
-                                          f"its exit finalizer was not mended: {fix.reason}", stacklevel=2)
-                        zout.writestr(item, fix.data)
-                    else:
-                        zout.writestr(item, zin.read(item.filename))
+        tmp_fmu = tmp / "final.fmu"
+        _finish_archive(built, tmp_fmu, model_identifier, variables, description, version, default_experiment)
         shutil.move(str(tmp_fmu), str(final))
     return final
