@@ -46,6 +46,7 @@ def fast_run(env, tmp_path_factory):
     return out
 
 
+@pytest.mark.slow
 def test_cli_analyze_on_a_real_run(fast_run, capsys):
     assert main(["analyze", str(fast_run)]) == 0
     text = capsys.readouterr().out
@@ -81,6 +82,7 @@ def test_cli_analyze_on_a_real_run(fast_run, capsys):
     assert rsp["Sub2.onset_speed_hz"] == s2["onset_speed_hz"]
 
 
+@pytest.mark.slow
 def test_cli_report_and_plots(fast_run, tmp_path, capsys):
     out = tmp_path / "rep" / "page.html"
     assert main(["report", str(fast_run), "--out", str(out), "--orbit-time", "0.05",

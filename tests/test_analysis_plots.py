@@ -55,6 +55,7 @@ def synthetic(tmp_path_factory):
     return out
 
 
+@pytest.mark.slow
 def test_all_plots_written_png_and_pdf(synthetic, tmp_path):
     files = ap.analysis_plots(synthetic, tmp_path / "figs", channels=["left.journal.Fx"], campbell_speeds=3)
     names = {f.name for f in files}

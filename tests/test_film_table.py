@@ -29,6 +29,7 @@ def test_metadata_and_axes(table):
     assert table.alpha[0] == 0.0 and table.alpha[-1] < 2 * math.pi
 
 
+@pytest.mark.slow
 def test_table_against_direct_solve_at_random_off_grid_states(table):
     rng = np.random.default_rng(20261213)
     worst_low, worst_high = 0.0, 0.0

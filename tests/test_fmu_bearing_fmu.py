@@ -246,6 +246,7 @@ def _clean_orbit(k):
             W, 0.0, 0.0, 0.0, 0.0]
 
 
+@pytest.mark.slow
 def test_runs_without_the_project_installed(clean_runs):
     runs, _ = clean_runs
     first = runs[0]
@@ -260,6 +261,7 @@ def test_runs_without_the_project_installed(clean_runs):
     assert first["modules"] and all(content_hash in m for m in first["modules"]), first["modules"]
 
 
+@pytest.mark.slow
 def test_numba_kernels_are_compiled_once_and_found_again(clean_runs):
     (first, second), cache = clean_runs
     assert first["package"] == second["package"]

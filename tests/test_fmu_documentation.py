@@ -261,6 +261,7 @@ def test_fmpy_validate_is_clean(fmu):
     assert validate_fmu(str(fmu["path"])) == []
 
 
+@pytest.mark.slow
 def test_readme_standalone_command_gives_the_core_forces(tmp_path, tmp_path_factory, fmu_cache_env):
     from fmu_bearing.bearing_core import OUTPUT_NAMES, FloatingRingBearingCore
 

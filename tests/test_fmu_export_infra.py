@@ -355,6 +355,7 @@ def _run_clean(tmp_path, fmu, cache):
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
+@pytest.mark.slow
 def test_stable_cache_makes_numba_cache_hit_in_the_next_process(toy_fmus, tmp_path):
     cache = tmp_path / "cache"
     first = _run_clean(tmp_path, toy_fmus[5.0], cache)
@@ -382,6 +383,7 @@ def test_built_fmus_carry_the_mended_pythonfmu_binary(toy_fmus):
     assert built == patch_exit_finalizer(shipped).data
 
 
+@pytest.mark.slow
 def test_processes_loading_cached_kernels_exit_cleanly(toy_fmus, tmp_path):
     """Regression: with PythonFMU's own binary, 9 of 20 processes that loaded the toy FMU's
     cached kernel aborted at exit with "corrupted double-linked list" (the use-after-free that
@@ -450,6 +452,7 @@ def test_build_errors_are_reported(tmp_path):
 
 # ---------------------------------------------------------------------------------- CLI
 
+@pytest.mark.slow
 def test_build_cli(tmp_path, capsys):
     from orchestrator.cli.main import main
 

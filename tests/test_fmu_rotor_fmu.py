@@ -145,6 +145,7 @@ def test_documentation_lists_every_variable(rotor_fmu):
 
 # ------------------------------------------------------------------------------------ behaviour
 
+@pytest.mark.slow
 def test_simulate_fmu_equals_direct_rotor_core(rotor_fmu, md):
     n = 150
     res = fmpy.simulate_fmu(rotor_fmu, stop_time=n * H, output_interval=H)
@@ -363,6 +364,7 @@ _CLEAN_RUN = CLEAN_PRELUDE + textwrap.dedent(r"""
 """)
 
 
+@pytest.mark.slow
 def test_runs_without_the_project_installed(rotor_fmu, tmp_path):
     """A clean interpreter (see _CLEAN_RUN) in a temp dir: the FMU needs only what it ships."""
     cache = tmp_path / "cache"
@@ -380,6 +382,7 @@ def test_runs_without_the_project_installed(rotor_fmu, tmp_path):
     assert list(pkgs[0].rglob("*.nbi")), "numba wrote no cache index in the stable copy"
 
 
+@pytest.mark.slow
 def test_build_cli_with_another_rotor_file(tmp_path):
     from orchestrator.cli.main import main
 

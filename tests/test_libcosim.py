@@ -53,6 +53,8 @@ from orchestrator.cosim.results import load_results  # noqa: E402
 from orchestrator.interop.ssp import export_ssp, exported_parameters  # noqa: E402
 from orchestrator.cosim.system_file import load_system_text  # noqa: E402
 
+pytestmark = pytest.mark.slow  # every test here takes more than 5 s
+
 H, N = 1e-5, 500
 SYSTEM = f"""
 title = "default turbocharger under libcosim"

@@ -68,6 +68,7 @@ def _run(root: Path, name: str) -> tuple[float, int]:
     return float(y), int(hits)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("registered", [False, True])
 def test_a_change_in_the_callee_module_alone_reaches_the_cached_caller(tmp_path, registered):
     name = f"stamp_pkg_{'reg' if registered else 'plain'}"

@@ -43,6 +43,8 @@ EXAMPLES = REPO / "examples"
 sys.path.insert(0, str(REPO / "validation"))
 import spectra  # noqa: E402  (validation/spectra.py)
 
+pytestmark = pytest.mark.slow  # every test here takes more than 5 s
+
 
 def run_at_speed(example: str, speed_hz: float, stop_time: float, out: Path, channels=None, **rotor):
     """Run an example system at a constant shaft speed; returns the results array."""

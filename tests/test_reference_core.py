@@ -67,6 +67,7 @@ def _newmark_linear_bearings(h, t_end, n_out):
     return np.array(rows), core
 
 
+@pytest.mark.slow
 def test_rotor_part_equals_newmark_with_tiny_steps(tmp_path):
     rotor_file = _supported_rotor_file(tmp_path)
     t_end, n_out = 0.005, 100
@@ -139,6 +140,7 @@ def _frozen_journal_run(bearing_params, journal, t_end, tmp_path):
     {"mount.elastic": True, "mount.m": 0.0, "mount.kx": 2e7, "mount.ky": 3e7, "mount.dx": 2000.0,
      "mount.dy": 3000.0},
 ], ids=["rigid", "mount_with_mass", "massless_mount"])
+@pytest.mark.slow
 def test_bearing_part_equals_core_stepping_for_a_held_journal(mount, tmp_path):
     C_i = LAVAL_FRB["inner.C"]
     omega = 2 * math.pi * 800.0
@@ -189,6 +191,7 @@ def tolerance_runs(tmp_path_factory):
     return out
 
 
+@pytest.mark.slow
 def test_tolerance_convergence(tolerance_runs):
     st = ("left_bearing", "right_bearing")
     ref = tolerance_runs["radau8"][1]

@@ -72,6 +72,7 @@ def laval_runs(tmp_path_factory):
     return ref, errors, text, base
 
 
+@pytest.mark.slow
 def test_cosimulation_within_2_percent_of_reference_at_default_macro_step(laval_runs):
     ref, errors, _text, _base = laval_runs
     # a real orbit: the journals leave the centre by several um
@@ -106,6 +107,7 @@ def test_ring_held_linearization_is_the_first_order_coupling(laval_runs):
     assert 0.7 < math.log2(e[0] / e[1]) < 1.4, e
 
 
+@pytest.mark.slow
 def test_default_turbocharger_within_2_percent_at_top_speed(tmp_path):
     """The product's main case at its top speed, 20 000 rad/s (191 000 rpm), 10 ms from rest
     at the default 10 us step: measured 0.066 % (0.30 % without the bearings' drift residual,

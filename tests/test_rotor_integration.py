@@ -248,6 +248,7 @@ def test_step_errors_leave_state_untouched(turbo):
         RotorCore(turbo, n_modes=-1)
 
 
+@pytest.mark.slow
 def test_random_rotors_build_or_explain():
     """Randomly assembled (valid-syntax) rotors: RotorCore and modal analysis either work and stay
     finite, or raise ValueError (massless stations, mechanisms for Craig-Bampton, ...)."""

@@ -206,6 +206,7 @@ def test_stable_beyond_explicit_limit_of_stiff_film():
     assert amp_e[-1] > 1e6 * max(amp_e[:20])
 
 
+@pytest.mark.slow
 def test_laval_example_run_up_peaks_at_critical_speed():
     """examples/laval_rotor.toml (seed 002 App. C) with an external damper d_ex at the disk, run up
     through its critical speed on a stiff linearized film: the disk amplitude peaks just above

@@ -27,6 +27,7 @@ def test_modal_damping_ratio_of_free_free_modes(turbo):
         assert m.log_dec == pytest.approx(2 * math.pi * zeta / math.sqrt(1 - zeta**2), rel=1e-6)
 
 
+@pytest.mark.slow
 def test_rayleigh_damping_ratio(turbo):
     alpha, beta = 20.0, 2e-6
     und = modal_analysis(_free_free(turbo, Damping()), 0.0, 6)
@@ -39,6 +40,7 @@ def test_rayleigh_damping_ratio(turbo):
     assert und[0].frequency_hz > 100.0  # rigid-body modes of the free rotor are not reported
 
 
+@pytest.mark.slow
 def test_whirl_direction_follows_spin_sense(turbo):
     pos = modal_analysis(turbo, 20000.0, 6)
     neg = modal_analysis(turbo, -20000.0, 6)
@@ -64,6 +66,7 @@ def test_forward_mode_orbit_turns_with_the_shaft(turbo):
     assert np.all(np.diff(ang) > 0)
 
 
+@pytest.mark.slow
 def test_campbell_data_shapes(turbo):
     data = campbell_data(turbo, [0.0, 10000.0, 30000.0], n_modes=4)
     assert data.frequency_hz.shape == (3, 4) and np.all(np.isfinite(data.frequency_hz))

@@ -21,6 +21,8 @@ from fmu_rotor.rotor_core import RotorCore
 from fmu_rotor.speed import RunUpProfile
 from fmu_rotor.rotor_file import DEFAULT_ROTOR_FILE, Damping, load_rotor_file
 
+pytestmark = pytest.mark.slow  # every test here takes more than 5 s
+
 HIGH_SPEED = 30000.0  # rad/s
 N_COMPARE = 6
 

@@ -62,6 +62,7 @@ def test_cowper_coefficient():
     assert cowper_shear_coefficient(0.3, 0.999999, 1.0) == pytest.approx(2.6 / 4.9, rel=1e-5)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("d_in", [0.0, 0.012])
 def test_simply_supported_timoshenko_beam(d_in):
     """Thick beam (L/d = 5): shear and rotary inertia matter, FE matches the exact equation."""

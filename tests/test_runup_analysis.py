@@ -226,6 +226,7 @@ def test_below_threshold_and_backward_whirl_are_synchronous(tmp_path):
     assert [r["kind"] for r in res2["ranges"] if r["kind"] != "synchronous"] == ["Sub2"], sequence_dir
 
 
+@pytest.mark.slow
 def test_total_instability(tmp_path):
     """Outer whirl (Sub3) first; then inner and outer films whirl together at one frequency
     (390 Hz, between the nominal inner and outer whirl frequencies) with both eccentricities

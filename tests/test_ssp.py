@@ -154,6 +154,7 @@ def test_export_layout_and_fmpy_schema(implicit_case):
     assert sp.macro_step == 1e-5 and sp.stop_time == 5e-3
 
 
+@pytest.mark.slow
 def test_fmpy_ssp_equals_master_jacobi_without_linearization(explicit_case):
     d, ref, ssp, _ = explicit_case
     # linear_implicit = false: the linearization connections are not exported
@@ -165,6 +166,7 @@ def test_fmpy_ssp_equals_master_jacobi_without_linearization(explicit_case):
     assert max(err.values()) < 1e-9, err
 
 
+@pytest.mark.slow
 def test_fmpy_ssp_matches_master_jacobi_with_linearization(implicit_case):
     d, ref, ssp, _ = implicit_case
     res = _run_fmpy_ssp(d, ssp)
@@ -203,6 +205,7 @@ def test_import_round_trip_runs_identically(implicit_case, tmp_path):
         np.testing.assert_array_equal(r[n], ref[n], err_msg=n)
 
 
+@pytest.mark.slow
 def test_cli_export_import(implicit_case, tmp_path):
     d, _, _, tmp = implicit_case
     env = dict(os.environ)

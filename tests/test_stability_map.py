@@ -161,6 +161,7 @@ def test_rigid_rotor_oil_whirl_threshold_matches_lund_closed_form():
     assert np.nanmin(ld[speeds < w_ref]) > 0 and np.nanmin(ld[speeds > w_ref]) < 0
 
 
+@pytest.mark.slow
 def test_floating_ring_whirl_frequencies_and_cli(tmp_path):
     """At 160 000 rpm the default turbocharger's unstable modes whirl near the film whirl
     frequencies: inner 0.5 (omega_J + omega_R), outer 0.5 omega_R (within 25 %, the
@@ -216,6 +217,7 @@ def _pencil(t, z, order):
     return lam.real - 1j * lam.imag          # the pencil of this Hankel layout is conjugated
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", ["plain_short", "floating_ring"])
 def test_eigenvalue_matches_nonlinear_time_integration(case):
     """Above the threshold a small perturbation of the equilibrium grows at the least stable

@@ -69,6 +69,7 @@ def _study_dir(tmp_path):
     return tmp_path
 
 
+@pytest.mark.slow
 def test_analyze_study_writes_all_parts(tmp_path):
     out = _study_dir(tmp_path)
     res = analyze_study(out, som_seed=3)

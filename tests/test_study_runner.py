@@ -34,6 +34,7 @@ def finished(tmp_path_factory):
     return s, out, res
 
 
+@pytest.mark.slow
 def test_four_runs_on_two_workers_one_failing(finished):
     s, out, res = finished
     assert (res.n_runs, res.n_executed, res.n_completed, res.n_failed) == (4, 4, 3, 1)
@@ -64,6 +65,7 @@ def test_four_runs_on_two_workers_one_failing(finished):
     assert list(df["run_id"]) == [run_id(v) for v in s.design()]
 
 
+@pytest.mark.slow
 def test_resume_skips_finished_runs_and_retry_runs_the_failed_one(finished):
     s, out, _ = finished
     df0, _ = load_study_table(out)

@@ -123,6 +123,7 @@ def orbit(k):
     return [r * c, r * s, -r * wh * s, r * wh * c, W, 0.0, 2e-6 * math.sin(ws * t), 0.0, 2e-6 * ws * math.cos(ws * t)]
 
 
+@pytest.mark.slow
 def test_forces_from_a_c_host_equal_the_core(host, fmu, tmp_path, tmp_path_factory):
     n = 120
     steps = [orbit(k) for k in range(n)]
