@@ -14,7 +14,8 @@ import math
 
 import numpy as np
 
-from .bearing_params import OUTPUTS, PARAMETERS, film_viscosities, validate_parameters
+from .bearing_params import (OUTPUTS, PARAMETERS, drift_residual_active, effective_linearization,
+                             film_viscosities, validate_parameters)
 from .film.global_forces import (G_B, G_C, G_D, G_DC, G_EPS_C, G_ETA, G_KC, G_MU, MODEL_FINITE,
                           MODEL_SHORT, N_RES, R_CONTACT, R_EPS, R_FX, R_FY, R_HMIN,
                           R_OMEGA_EFF, R_PMAX, R_TJ)
@@ -92,8 +93,8 @@ class FloatingRingBearingCore:
         pv[rd.P_MODEL] = self.model
         pv[rd.P_H_SUB] = p["max_substep"]
         pv[rd.P_INPUTS_AT] = 0.0 if p["inputs_at"] == "step_start" else 1.0
-        pv[rd.P_LIN] = 1.0 if p["linearization"] == "step" else 0.0
-        pv[rd.P_RESIDUAL] = 1.0 if p["drift_residual"] else 0.0
+        pv[rd.P_LIN] = 1.0 if effective_linearization(p) == "step" else 0.0
+        pv[rd.P_RESIDUAL] = 1.0 if drift_residual_active(p) else 0.0
         self._geometry("inner", pk[rd.OFF_GI:rd.OFF_GO])
         self._geometry("outer", pk[rd.OFF_GO:rd.OFF_SCALE])
         c = max(p["inner.C"], p["outer.C"])

@@ -142,6 +142,22 @@ INPUTS_AT = ("step_start", "step_end")
 LINEARIZATIONS = ("step", "ring_held")
 
 
+def effective_linearization(params: dict) -> str:
+    """The linearization the bearing outputs: ``"step"`` when ``linearization = "step"`` and
+    ``inputs_at = "step_end"`` (the inputs are the actual journal path), else ``"ring_held"``."""
+    if params.get("linearization", PARAMETER_DEFAULTS["linearization"]) == "step" and \
+            params.get("inputs_at", PARAMETER_DEFAULTS["inputs_at"]) == "step_end":
+        return "step"
+    return "ring_held"
+
+
+def drift_residual_active(params: dict) -> bool:
+    """Whether journal.F*_drift carries the last step's residual: ``drift_residual`` with the
+    step linearization in effect."""
+    return bool(params.get("drift_residual", PARAMETER_DEFAULTS["drift_residual"])) and \
+        effective_linearization(params) == "step"
+
+
 def validate_parameters(values: dict, b_over_d_range: tuple[float, float] | None = None) -> dict:
     """Complete ``values`` with defaults and check them; ValueError names the parameter."""
     unknown = sorted(set(values) - set(PARAMETER_DEFAULTS))
