@@ -40,6 +40,8 @@ STATION_INPUTS = (
     ("Fx_drift", "N", "change of the bearing force x over the step at fixed journal motion (the bearing's own dynamics)"),
     ("Fy_drift", "N", "change of the bearing force y over the step at fixed journal motion"),
 )
+#: The station inputs that are the bearing force itself; the rest of STATION_INPUTS is its linear model.
+STATION_FORCE_INPUTS = tuple(suffix for suffix, _unit, _desc in STATION_INPUTS[:2])
 #: Per-station outputs in value-reference order.
 STATION_OUTPUTS = (
     ("x", "m", "um", "journal displacement x at the bearing station"),
@@ -47,6 +49,8 @@ STATION_OUTPUTS = (
     ("vx", "m/s", None, "journal velocity x at the bearing station"),
     ("vy", "m/s", None, "journal velocity y at the bearing station"),
 )
+#: The shaft speed output.
+SPEED_OUTPUT = "omega"
 
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 
@@ -103,7 +107,7 @@ def variables(station_names, probe_names, speed) -> list:
         for suffix, unit, disp, desc in STATION_OUTPUTS:
             out.append(V(f"{s}.{suffix}", "output", "continuous", "Real", unit, 0.0, f"{s}: {desc}",
                          display_unit=disp))
-    out.append(V("omega", "output", "continuous", "Real", "rad/s", float(speed["start_speed"]),
+    out.append(V(SPEED_OUTPUT, "output", "continuous", "Real", "rad/s", float(speed["start_speed"]),
                  "shaft speed", display_unit="rpm"))
     out.append(V("phi", "output", "continuous", "Real", "rad", 0.0,
                  "shaft rotation angle since the start of the simulation"))

@@ -12,21 +12,23 @@ A system file is TOML (documented in docs/system_file.md). :func:`load_system_fi
   structure's ``<component>.x/y/vx/vy`` and gives it its ``housing.Fx/Fy`` as
   ``<component>.Fx/Fy``.
 
-This module knows only names; whether a variable exists, and its type and unit, is checked
+The port names come from :mod:`orchestrator.fmi.ports`. This module knows only names; whether a variable exists, and its type and unit, is checked
 against the FMU's modelDescription when the master loads the FMUs.
 """
 from __future__ import annotations
 
 import math
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 try:  # Python 3.11+
     import tomllib
 except ModuleNotFoundError:  # pragma: no cover - Python 3.10
     import tomli as tomllib  # type: ignore
+
+from orchestrator.fmi.ports import (BEARING_TO_STATION, HOUSING_FROM_STRUCTURE, HOUSING_TO_STRUCTURE, LINEARIZATION,
+                                    ROTOR_SPEED, STATION_TO_BEARING)
 
 #: The embedded default system: the default turbocharger run-up (package data).
 DEFAULT_SYSTEM_FILE = Path(__file__).resolve().parents[1] / "data" / "default_turbocharger.toml"
@@ -36,16 +38,6 @@ BUILTIN_FMUS = {"FloatingRingBearing": "bearing", "FlexibleRotor": "rotor"}
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
 ESTIMATORS = ("extrapolation", "doubling")
-
-#: Auto-wiring of a bearing station: rotor variable suffix <-> bearing variable.
-STATION_TO_BEARING = (("x", "journal.x"), ("y", "journal.y"), ("vx", "journal.vx"), ("vy", "journal.vy"))
-ROTOR_SPEED = ("omega", "journal.omega")
-BEARING_TO_STATION = (("journal.Fx", "Fx"), ("journal.Fy", "Fy"))
-LINEARIZATION = tuple((f"journal.{d}", d) for d in (
-    "dFx_dx", "dFx_dy", "dFy_dx", "dFy_dy", "dFx_dvx", "dFx_dvy", "dFy_dvx", "dFy_dvy",
-    "Fx_drift", "Fy_drift"))
-HOUSING_FROM_STRUCTURE = (("x", "housing.x"), ("y", "housing.y"), ("vx", "housing.vx"), ("vy", "housing.vy"))
-HOUSING_TO_STRUCTURE = (("housing.Fx", "Fx"), ("housing.Fy", "Fy"))
 
 #: Channels recorded when [output] channels is not given, per kind of component.
 DEFAULT_ROTOR_CHANNELS = ("omega", "*.x", "*.y")
