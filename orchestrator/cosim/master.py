@@ -23,113 +23,40 @@ FMUs, sets parameters, initializes them in dependency order, and runs the macro-
 
 Per FMU and macro step the loop makes one fmi2SetReal, one fmi2DoStep and one fmi2GetReal on
 preallocated ctypes value-reference arrays pointing into numpy buffers; connection values are
-copied with numpy index arrays. Recorded outputs that are not coupling variables are read only at
-output times. Failures (an FMU status above warning, a non-finite coupling value, SIGINT) stop
+copied with numpy index arrays (:mod:`.plan`; the two coupling steps are in :mod:`.algorithms`,
+step control in :mod:`.step_control`). Recorded outputs that are not coupling variables are read
+only at output times. Failures (an FMU status above warning, a non-finite coupling value, SIGINT) stop
 the run cleanly: the results file keeps every row recorded up to the last good step and is
 marked failed/interrupted with a message naming the FMU and variable.
 """
+
 from __future__ import annotations
 
 import dataclasses
 import fnmatch
 import math
-import os
 import signal
 import sys
 import threading
 import time as _time
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from orchestrator.cosim.fmu_runner import FmuCallError, FmuInstance, LoadedFmu, builtin_fmu
+from orchestrator.cosim.algorithms import STEPS, History
+from orchestrator.cosim.fmu_runner import FmuCallError, builtin_fmu
+from orchestrator.cosim.plan import CouplingError, System, build_plans
 from orchestrator.cosim.results import ResultWriter
-from orchestrator.cosim.system_file import BUILTIN_FMUS, FEEDBACK_KINDS, SystemDefinition, fmu_options
+from orchestrator.cosim.step_control import controlled_steps
+from orchestrator.cosim.summary import SUMMARY_FINAL, SUMMARY_MAX, RunSummary
+from orchestrator.cosim.system_file import BUILTIN_FMUS, SystemDefinition, fmu_options
 
-#: Channel-name patterns summarized at the end of a run: maximum and final value.
-SUMMARY_MAX = ("*.eps",)
-SUMMARY_FINAL = ("*.speed_ratio",)
+__all__ = ["CouplingError", "RunSummary", "SUMMARY_FINAL", "SUMMARY_MAX", "resolve_fmu_paths", "run_system"]
 
-
-class CouplingError(ValueError):
-    """A non-finite value in a connection."""
-
-
-@dataclass
-class RunSummary:
-    status: str
-    message: str
-    steps: int
-    wall_time: float
-    results_path: Path | None
-    sim_time: float = 0.0
-    start_time: float = 0.0
-    stop_time: float = 0.0
-    rejected_steps: int = 0
-    loop_time: float = 0.0
-    fmi_time: float = 0.0
-    setup_time: float = 0.0
-    fmi_time_per_fmu: dict = field(default_factory=dict)
-    channel_max: dict = field(default_factory=dict)
-    channel_final: dict = field(default_factory=dict)
-    failed_component: str | None = None
-    failed_variable: str | None = None
-    out_dir: Path | None = None
-    rows: int = 0
-
-    @property
-    def us_per_step(self) -> float:
-        return 1e6 * self.loop_time / self.steps if self.steps else float("nan")
-
-    @property
-    def master_us_per_step(self) -> float:
-        """Time per macro step outside the FMUs' fmi2SetReal/DoStep/GetReal calls (master overhead,
-        including the output recording and its extra get calls)."""
-        return 1e6 * (self.loop_time - self.fmi_time) / self.steps if self.steps else float("nan")
-
-    def format(self) -> str:
-        lines = [
-            f"status:          {self.status}" + (f" ({self.message})" if self.message else ""),
-            f"simulated:       {self.start_time:g} s -> {self.sim_time:.6g} s of {self.stop_time:g} s",
-            f"macro steps:     {self.steps}" + (f" (+{self.rejected_steps} rejected)" if self.rejected_steps else ""),
-            f"wall time:       {self.wall_time:.1f} s (setup {self.setup_time:.1f} s, loop {self.loop_time:.1f} s)",
-            f"per macro step:  {self.us_per_step:.1f} us (FMUs {1e6 * self.fmi_time / max(self.steps, 1):.1f} us, "
-            f"master {self.master_us_per_step:.1f} us)",
-        ]
-        if self.fmi_time_per_fmu and self.steps:
-            lines.append("  per FMU:       " + ", ".join(
-                f"{k} {1e6 * v / self.steps:.1f} us" for k, v in self.fmi_time_per_fmu.items()))
-        if self.channel_max:
-            lines.append("max:             " + ", ".join(f"{k} {v:.4g}" for k, v in self.channel_max.items()))
-        if self.channel_final:
-            lines.append("final:           " + ", ".join(f"{k} {v:.4g}" for k, v in self.channel_final.items()))
-        if self.results_path:
-            lines.append(f"results:         {self.results_path} ({self.rows} rows)")
-        return "\n".join(lines)
+_pc = _time.perf_counter
 
 
 # ------------------------------------------------------------------------------ setup helpers
-
-def _gauss_seidel_order(definition: SystemDefinition) -> list[str]:
-    """Topological sort of the non-feedback connections, ties in file order; cycles broken by
-    file order (the first remaining component goes next)."""
-    if definition.master.order:
-        return list(definition.master.order)
-    names = list(definition.components)
-    deps = {n: set() for n in names}
-    for c in definition.connections:
-        if c.kind not in FEEDBACK_KINDS:
-            deps[c.dst_component].add(c.src_component)
-    order: list[str] = []
-    left = list(names)
-    while left:
-        ready = [n for n in left if deps[n] <= set(order)]
-        nxt = ready[0] if ready else left[0]
-        order.append(nxt)
-        left.remove(nxt)
-    return order
-
 
 def _versions() -> dict:
     import platform
@@ -190,240 +117,6 @@ class _Sigint:
         return False
 
 
-# ------------------------------------------------------------------------------ the run
-
-class _System:
-    """FMU instances, buffers and index arrays of one run."""
-
-    def __init__(self, definition: SystemDefinition, paths: dict, extract_root=None):
-        self.d = definition
-        self.loaded: dict[Path, LoadedFmu] = {}
-        self.inst: dict[str, FmuInstance] = {}
-        m = definition.master
-        self.order = _gauss_seidel_order(definition) if m.algorithm == "gauss-seidel" else list(definition.components)
-        try:
-            for name in self.order:
-                p = Path(paths[name]).resolve()
-                if p not in self.loaded:
-                    self.loaded[p] = LoadedFmu(p, extract_root)
-                self.inst[name] = FmuInstance(name, self.loaded[p])
-        except BaseException:
-            self.close()
-            raise
-
-    # ------------------------------------------------------------ checks and wiring
-    def prepare(self):
-        d = self.d
-        m = d.master
-        conns = [c for c in d.connections if m.linear_implicit or c.kind != "linearization"]
-        self.zero_inputs = {}  # component -> inputs held at 0 (linearization disabled)
-        if not m.linear_implicit:
-            for c in d.connections:
-                if c.kind == "linearization":
-                    self.zero_inputs.setdefault(c.dst_component, []).append(c.dst_variable)
-        for c in d.connections:
-            where = f"connection {c.src} -> {c.dst}" + (f" (automatic {c.kind} wiring)" if c.kind != "explicit" else "")
-            sv = self.inst[c.src_component].variable(c.src_variable, where)
-            dv = self.inst[c.dst_component].variable(c.dst_variable, where)
-            if sv.causality != "output":
-                raise ValueError(f"{where}: {c.src} is not an output (causality {sv.causality})")
-            if dv.causality != "input":
-                raise ValueError(f"{where}: {c.dst} is not an input (causality {dv.causality})")
-            if sv.type != "Real" or dv.type != "Real":
-                raise ValueError(f"{where}: only Real connections are supported ({sv.type} -> {dv.type})")
-            if sv.unit and dv.unit and sv.unit != dv.unit:
-                raise ValueError(f"{where}: unit {sv.unit!r} of {c.src} differs from unit {dv.unit!r} of {c.dst}")
-        self.conns = conns
-        pos = {n: i for i, n in enumerate(self.order)}
-        # inputs_at: consistent with the algorithm
-        self.params = {}
-        for name, inst in self.inst.items():
-            spec = d.components[name]
-            params = dict(spec.parameters)
-            v = inst.variables.get("inputs_at")
-            if v is not None and v.causality == "parameter" and v.type == "String":
-                srcs = {c.src_component for c in conns if c.dst_component == name}
-                if m.algorithm == "gauss-seidel" and srcs and all(pos[s] < pos[name] for s in srcs):
-                    want = "step_end"
-                    why = "its inputs come from components stepped before it (Gauss-Seidel), i.e. at the step end"
-                else:
-                    want = "step_start"
-                    why = ("the algorithm is Jacobi" if m.algorithm == "jacobi" else
-                           "some of its inputs come from components stepped after it") + \
-                          ", i.e. its inputs are the outputs at the step start"
-                given = params.get("inputs_at")
-                if given is not None and given != want:
-                    raise ValueError(
-                        f"parameter inputs_at = {given!r} of component {name!r} is inconsistent with "
-                        f"[master] algorithm = {m.algorithm!r}: {why}, so it must be {want!r} "
-                        f"(or leave it out and the master sets it)")
-                params["inputs_at"] = want
-            v = inst.variables.get("linearization")
-            if v is not None and v.causality == "parameter" and v.type == "String":
-                # the step linearization (ring dynamics condensed, drift) is what the rotor's
-                # linear-implicit step needs when the bearing steps after it on the actual journal
-                # path and its outputs reach the rotor as they are; otherwise the ring-held one
-                ok = params.get("inputs_at") == "step_end" and m.extrapolation == 0
-                want = "step" if ok else "ring_held"
-                given = params.get("linearization")
-                if given == "step" and not ok:
-                    raise ValueError(
-                        f"parameter linearization = 'step' of component {name!r} needs Gauss-Seidel with "
-                        f"the bearing stepped after the rotor (inputs_at = 'step_end') and [master] "
-                        f"extrapolation = 0; with this master it must be 'ring_held' (or leave it out)")
-                params.setdefault("linearization", want)
-            self.params[name] = params
-
-    def bind(self):
-        d = self.d
-        rec_patterns = d.channels
-        # coupling outputs per component (sources), in first-use order
-        out_names = {n: [] for n in self.order}
-        for c in self.conns:
-            if c.src_variable not in out_names[c.src_component]:
-                out_names[c.src_component].append(c.src_variable)
-        in_names = {n: [c.dst_variable for c in self.conns if c.dst_component == n] for n in self.order}
-        # channels
-        channels = []  # (channel name, component, variable, kind)
-        seen = set()
-        for pat in rec_patterns:
-            comp, vpat = pat.split(".", 1)
-            inst = self.inst[comp]
-            if any(ch in vpat for ch in "*?["):
-                names = [v.name for v in inst.md.modelVariables
-                         if v.causality == "output" and fnmatch.fnmatchcase(v.name, vpat)]
-                if not names:
-                    raise ValueError(f"channels in [output]: {pat!r} matches no output of {comp!r} "
-                                     f"({inst.loaded.model_identifier})")
-            else:
-                v = inst.variable(vpat, f"channels in [output]: {pat!r}")
-                if v.causality not in ("output", "input"):
-                    raise ValueError(f"channels in [output]: {pat!r} is a {v.causality}, not an output or input")
-                if v.causality == "input" and vpat not in in_names[comp]:
-                    raise ValueError(f"channels in [output]: {pat!r} is an input that no connection drives")
-                names = [vpat]
-            for n in names:
-                key = f"{comp}.{n}"
-                if key in seen:
-                    continue
-                seen.add(key)
-                v = inst.variables[n]
-                if v.type not in ("Real", "Boolean"):
-                    raise ValueError(f"channels in [output]: {key} has type {v.type}; only Real and Boolean are recorded")
-                channels.append((key, comp, n, v))
-        rec_only = {n: [] for n in self.order}
-        bools = {n: [] for n in self.order}
-        for key, comp, n, v in channels:
-            if v.causality == "output":
-                if v.type == "Boolean":
-                    bools[comp].append(n)
-                elif n not in out_names[comp]:
-                    rec_only[comp].append(n)
-        # one big buffer: [outputs | recorded-only outputs | inputs | booleans]
-        n_out = sum(len(v) for v in out_names.values())
-        n_rec = sum(len(v) for v in rec_only.values())
-        n_in = sum(len(v) for v in in_names.values())
-        n_bool = sum(len(v) for v in bools.values())
-        A = np.zeros(n_out + n_rec + n_in + n_bool)
-        self.A = A
-        self.Y = A[:n_out]
-        self.U = A[n_out + n_rec:n_out + n_rec + n_in]
-        pos_out, pos_rec, pos_in, pos_bool = {}, {}, {}, {}
-        a = 0
-        self.out_slice = {}
-        for n in self.order:
-            k = len(out_names[n])
-            self.inst[n].bind_outputs(out_names[n], A[a:a + k])
-            self.out_slice[n] = slice(a, a + k)
-            for j, v in enumerate(out_names[n]):
-                pos_out[(n, v)] = a + j
-            a += k
-        for n in self.order:
-            k = len(rec_only[n])
-            self.inst[n].bind_recorded(rec_only[n], A[a:a + k])
-            for j, v in enumerate(rec_only[n]):
-                pos_rec[(n, v)] = a + j
-            a += k
-        u0 = a
-        self.in_slice = {}
-        for n in self.order:
-            k = len(in_names[n])
-            self.inst[n].bind_inputs(in_names[n], A[a:a + k])
-            self.in_slice[n] = slice(a - u0, a - u0 + k)
-            for j, v in enumerate(in_names[n]):
-                pos_in[(n, v)] = a + j
-            a += k
-        self.bool_pos = {}
-        for n in self.order:
-            self.inst[n].bind_booleans(bools[n])
-            self.bool_pos[n] = np.arange(a, a + len(bools[n]))
-            for j, v in enumerate(bools[n]):
-                pos_bool[(n, v)] = a + j
-            a += len(bools[n])
-        self.has_rec = {n: bool(rec_only[n]) for n in self.order}
-        self.has_bool = {n: bool(bools[n]) for n in self.order}
-        # connection index arrays (into Y for sources, into U for destinations), per destination
-        self.src_of = {}
-        self.dst_of = {}
-        self.conn_of = {}
-        for n in self.order:
-            cs = [c for c in self.conns if c.dst_component == n]
-            self.src_of[n] = np.array([pos_out[(c.src_component, c.src_variable)] for c in cs], dtype=np.intp)
-            self.dst_of[n] = np.array([pos_in[(n, c.dst_variable)] - u0 for c in cs], dtype=np.intp)
-            self.conn_of[n] = cs
-        self.out_owner = []
-        for n in self.order:
-            self.out_owner += [(n, v) for v in out_names[n]]
-        # outputs that enter the step-control error norm: every coupling output except those
-        # that only feed linearization inputs (they shape the implicit treatment, not the state)
-        lin_only = {(c.src_component, c.src_variable) for c in self.conns if c.kind == "linearization"} - \
-            {(c.src_component, c.src_variable) for c in self.conns if c.kind != "linearization"}
-        self.err_mask = np.array([o not in lin_only for o in self.out_owner], dtype=bool)
-        # channel index into A
-        idx = []
-        self.channel_specs = []
-        for key, comp, n, v in channels:
-            if v.causality == "input":
-                idx.append(pos_in[(comp, n)])
-            elif v.type == "Boolean":
-                idx.append(pos_bool[(comp, n)])
-            elif (comp, n) in pos_out:
-                idx.append(pos_out[(comp, n)])
-            else:
-                idx.append(pos_rec[(comp, n)])
-            unit = v.unit or ""
-            if not unit and v.type == "Real" and getattr(v, "declaredType", None) is not None:
-                unit = getattr(v.declaredType, "unit", "") or ""
-            self.channel_specs.append((key, unit, v.type))
-        self.ch_idx = np.array(idx, dtype=np.intp)
-
-    def source_name(self, i: int) -> str:
-        n, v = self.out_owner[i]
-        return f"{n}.{v}"
-
-    def close(self, failed: str | None = None):
-        for name, inst in list(self.inst.items()):
-            inst.close(failed=(name == failed))
-        for lf in self.loaded.values():
-            lf.cleanup()
-
-
-def _extrapolate(hist_t, hist_y, nh, t_target, order):
-    """Polynomial through the last min(order, nh-1)+1 samples (hist_*[0] newest), at t_target."""
-    k = min(order, nh - 1)
-    if k <= 0:
-        return hist_y[0].copy()
-    ts = hist_t[:k + 1]
-    out = np.zeros_like(hist_y[0])
-    for i in range(k + 1):
-        w = 1.0
-        for j in range(k + 1):
-            if j != i:
-                w *= (t_target - ts[j]) / (ts[i] - ts[j])
-        out += w * hist_y[i]
-    return out
-
-
 def run_system(definition: SystemDefinition, out_dir, *, stop_time=None, macro_step=None, progress=True,
                fmu_dir=None, chunk_rows: int = 4096, paths: dict | None = None) -> RunSummary:
     """Run the co-simulation and write OUT/results.h5; returns a :class:`RunSummary`.
@@ -448,7 +141,7 @@ def run_system(definition: SystemDefinition, out_dir, *, stop_time=None, macro_s
 
 
 def _run(d, out_dir, paths, progress, chunk_rows, wall0, sigint):
-    sysm = _System(d, paths)
+    sysm = System(d, paths)
     failed_comp = None
     writer = None
     try:
@@ -487,349 +180,220 @@ def _run(d, out_dir, paths, progress, chunk_rows, wall0, sigint):
         sysm.close(failed=failed_comp or getattr(sysm, "failed", None))
 
 
-def _loop(sysm: _System, d: SystemDefinition, writer: ResultWriter, progress: bool, wall0: float,
-          sigint) -> RunSummary:
-    sim, m = d.simulation, d.master
-    order = sysm.order
-    inst = [sysm.inst[n] for n in order]
-    A, Y, U = sysm.A, sysm.Y, sysm.U
-    src = [sysm.src_of[n] for n in order]
-    dst = [sysm.dst_of[n] for n in order]
-    pos = {n: i for i, n in enumerate(order)}
-    gs = m.algorithm == "gauss-seidel"
-    # for each component: which of its connections are "fresh" (source stepped before it in GS)
-    fresh = []
-    for n in order:
-        cs = sysm.conn_of[n]
-        fresh.append(np.array([gs and pos[c.src_component] < pos[n] for c in cs], dtype=bool))
-    fsrc = [s[f] for s, f in zip(src, fresh)]
-    fdst = [t[f] for t, f in zip(dst, fresh)]
-    ssrc = [s[~f] for s, f in zip(src, fresh)]
-    sdst = [t[~f] for t, f in zip(dst, fresh)]
-    p = m.extrapolation
-    ch_idx = sysm.ch_idx
-    names = [c[0] for c in sysm.channel_specs]
-    sum_max = [i for i, nm in enumerate(names) if any(fnmatch.fnmatchcase(nm, q) for q in SUMMARY_MAX)]
-    sum_fin = [i for i, nm in enumerate(names) if any(fnmatch.fnmatchcase(nm, q) for q in SUMMARY_FINAL)]
-    ch_max = np.full(len(sum_max), -np.inf)
-    rec_get = [x for x, n in zip(inst, order) if sysm.has_rec[n]]
-    bool_get = [(x, sysm.bool_pos[n]) for x, n in zip(inst, order) if sysm.has_bool[n]]
-    t0, t_end, h0, dt_out = sim.start_time, sim.stop_time, sim.macro_step, sim.output_interval
-    fmi_rec = [0.0]  # fmi2GetReal of recorded-only outputs
-    pc = _time.perf_counter
+# ------------------------------------------------------------------------------ the loop
 
-    def initialize():
-        """Setup, then exit initialization in order, each FMU with the outputs known so far."""
-        for x in inst:
-            x.setup(t0, t_end)
-        for n, x in zip(order, inst):
-            for zv in sysm.zero_inputs.get(n, ()):
-                x.fmu.setReal([x.variables[zv].valueReference], [0.0])
-        for i, x in enumerate(inst):
-            # inputs from everything initialized so far (in order), then exit its initialization
-            if len(src[i]):
-                U[dst[i]] = Y[src[i]]
-            x.set_inputs()
-            x.exit_initialization()
-            x.get_outputs()
-        for i, x in enumerate(inst):  # now all outputs at t0 are known: give everyone its inputs
-            if len(src[i]):
-                U[dst[i]] = Y[src[i]]
-            x.set_inputs()
-            x.time = t0
+class _Recorder:
+    """Appends one results row per call: reads the recorded-only and Boolean outputs, keeps the
+    maxima of the SUMMARY_MAX channels and the FMI time spent reading."""
 
-    def check_finite(i, t):
-        blk = sysm.inst[order[i]].out_buf
-        if np.isfinite(blk).all():  # the cheap test overflowed only
-            return
-        j = int(np.flatnonzero(~np.isfinite(blk))[0])
-        k = sysm.out_slice[order[i]].start + j
-        srcname = sysm.source_name(k)
-        dsts = [c.dst for c in sysm.conns if c.src == srcname]
-        sysm.failed_variable = srcname
-        raise CouplingError(f"non-finite value {blk[j]!r} in the connection {srcname} -> "
-                            f"{', '.join(dsts)} (output {srcname.split('.', 1)[1]!r} of FMU "
-                            f"{order[i]!r}) after the step to t = {t:.9g} s")
+    __slots__ = ("A", "writer", "ch_idx", "rec_get", "bool_get", "names", "sum_max", "sum_fin",
+                 "ch_max", "last_row", "fmi_time")
 
-    def record(t):
-        a = pc()
-        for x in rec_get:
+    def __init__(self, sysm: System, writer: ResultWriter):
+        self.A, self.writer, self.ch_idx = sysm.A, writer, sysm.ch_idx
+        self.rec_get = [sysm.inst[n] for n in sysm.order if sysm.has_rec[n]]
+        self.bool_get = [(sysm.inst[n], sysm.bool_pos[n]) for n in sysm.order if sysm.has_bool[n]]
+        self.names = names = [c[0] for c in sysm.channel_specs]
+        self.sum_max = [i for i, nm in enumerate(names) if any(fnmatch.fnmatchcase(nm, q) for q in SUMMARY_MAX)]
+        self.sum_fin = [i for i, nm in enumerate(names) if any(fnmatch.fnmatchcase(nm, q) for q in SUMMARY_FINAL)]
+        self.ch_max = np.full(len(self.sum_max), -np.inf)
+        self.last_row = None
+        self.fmi_time = 0.0
+
+    def __call__(self, t: float) -> np.ndarray:
+        a = _pc()
+        for x in self.rec_get:
             x.get_recorded()
-        fmi_rec[0] += pc() - a
-        for x, bp in bool_get:
-            A[bp] = x.get_booleans()
-        row = A[ch_idx]
-        writer.append(t, row)
-        last_row[0] = row
-        if sum_max:
-            np.maximum(ch_max, row[sum_max], out=ch_max)
+        self.fmi_time += _pc() - a
+        for x, bp in self.bool_get:
+            self.A[bp] = x.get_booleans()
+        row = self.A[self.ch_idx]
+        self.writer.append(t, row)
+        self.last_row = row
+        if self.sum_max:
+            np.maximum(self.ch_max, row[self.sum_max], out=self.ch_max)
         return row
 
-    # history of coupling outputs (newest first) for extrapolation / error estimates
-    hist = _History(max(p, 1) + 2, Y, t0)
-    scale = np.abs(Y).copy()
-    push = hist.push
+    def channel_max(self) -> dict:
+        return {self.names[i]: float(v) for i, v in zip(self.sum_max, self.ch_max)}
 
-    dot = np.dot
-    isfinite = math.isfinite
-    plan = []
-    for i, x in enumerate(inst):
-        plan.append((i, x, x._set_real, x._do_step, x._get_real, x.component, x.in_vr, x.in_n, x.in_ptr,
-                     x.out_vr, x.out_n, x.out_ptr, fdst[i], fsrc[i], sdst[i], ssrc[i], x.out_buf,
-                     bool(len(fdst[i])), bool(len(sdst[i])), dst[i], src[i], bool(len(dst[i]))))
-    fmi_acc = [0.0] * len(inst)
+    def channel_final(self) -> dict:
+        row = self.last_row
+        return {self.names[i]: float(row[i]) for i in self.sum_fin} if row is not None else {}
 
-    def macro_step(t, h):
-        """One coupled step from t to t + h (the history is updated by the caller)."""
-        stale = hist.extrapolate(t + 0.5 * h, p) if p and hist.n > 1 else Y
-        t1 = t + h
-        if gs:
-            for (i, x, sr, ds, gr, c, ivr, inn, ip, ovr, on, op, fd, fs, sd, ss, blk,
-                 hf, hs, _d, _s, _h) in plan:
-                if hs:
-                    U[sd] = stale[ss]
-                if hf:
-                    U[fd] = Y[fs]
-                a = pc()
-                if inn:
-                    st = sr(c, ivr, inn, ip)
-                    if st > 1:
-                        x._fail("fmi2SetReal", st, t)
-                st = ds(c, t, h, 1)
-                if st > 1:
-                    x._fail("fmi2DoStep", st, t)
-                if on:
-                    st = gr(c, ovr, on, op)
-                    if st > 1:
-                        x._fail("fmi2GetReal", st, t1)
-                fmi_acc[i] += pc() - a
-            if not isfinite(dot(Y, Y)):  # NaN or inf (or an overflow of the square sum)
-                for i in range(len(inst)):
-                    check_finite(i, t1)
-        else:
-            for (i, x, sr, ds, gr, c, ivr, inn, ip, ovr, on, op, fd, fs, sd, ss, blk,
-                 hf, hs, d_, s_, h_) in plan:
-                if h_:
-                    U[d_] = stale[s_]
-            for (i, x, sr, ds, gr, c, ivr, inn, ip, ovr, on, op, fd, fs, sd, ss, blk,
-                 hf, hs, d_, s_, h_) in plan:
-                a = pc()
-                if inn:
-                    st = sr(c, ivr, inn, ip)
-                    if st > 1:
-                        x._fail("fmi2SetReal", st, t)
-                st = ds(c, t, h, 1)
-                if st > 1:
-                    x._fail("fmi2DoStep", st, t)
-                fmi_acc[i] += pc() - a
-            for (i, x, sr, ds, gr, c, ivr, inn, ip, ovr, on, op, fd, fs, sd, ss, blk,
-                 hf, hs, d_, s_, h_) in plan:
-                a = pc()
-                if on:
-                    st = gr(c, ovr, on, op)
-                    if st > 1:
-                        x._fail("fmi2GetReal", st, t1)
-                fmi_acc[i] += pc() - a
-            if not isfinite(dot(Y, Y)):
-                for i in range(len(inst)):
-                    check_finite(i, t1)
 
-    last_row = [None]
-    pbar = None
-    if progress:
+class _ProgressBar:
+    """A tqdm bar of the simulated time on stderr, redrawn at most every 0.25 s (none without tqdm)."""
+
+    __slots__ = ("bar", "t0", "shown", "last")
+
+    def __init__(self, enabled: bool, t0: float, t_end: float):
+        self.bar = None
+        self.t0 = self.shown = t0
+        self.last = _pc()
+        if not enabled:
+            return
         try:
             from tqdm import tqdm
 
-            pbar = tqdm(total=round(t_end - t0, 12), unit="s", unit_scale=False, desc="simulated time",
-                        bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.4g}/{total:.4g} s "
-                                   "[{elapsed}<{remaining}, {rate_fmt}]", file=sys.stderr, dynamic_ncols=True)
+            self.bar = tqdm(total=round(t_end - t0, 12), unit="s", unit_scale=False, desc="simulated time",
+                            bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.4g}/{total:.4g} s "
+                                       "[{elapsed}<{remaining}, {rate_fmt}]", file=sys.stderr, dynamic_ncols=True)
         except Exception:  # noqa: BLE001
-            pbar = None
+            self.bar = None
+
+    def update(self, t: float):
+        if self.bar is None:
+            return
+        now = _pc()
+        if now - self.last > 0.25:
+            self.bar.update(t - self.shown)
+            self.shown, self.last = t, now
+
+    def set(self, t: float):
+        if self.bar is not None:
+            self.bar.n = t - self.t0
+            self.bar.refresh()
+
+    def close(self, t: float | None):
+        """Close the bar, first advancing it to ``t`` unless ``t`` is None."""
+        if self.bar is not None:
+            if t is not None:
+                self.bar.update(max(0.0, t - self.shown))
+            self.bar.close()
+
+
+class _Clock:
+    """End time and number of the last good macro step."""
+
+    __slots__ = ("t", "steps")
+
+    def __init__(self, t: float):
+        self.t, self.steps = t, 0
+
+
+def _initialize(sysm: System, plans, t0: float, t_end: float):
+    """Setup, then exit initialization in order, each FMU with the outputs known so far; then give
+    every FMU its inputs from all outputs at t0."""
+    Y, U = sysm.Y, sysm.U
+    for pl in plans:
+        pl.inst.setup(t0, t_end)
+    for pl in plans:
+        x = pl.inst
+        for zv in sysm.zero_inputs.get(x.name, ()):
+            x.fmu.setReal([x.variables[zv].valueReference], [0.0])
+    for pl in plans:
+        if len(pl.src):
+            U[pl.dst] = Y[pl.src]
+        pl.inst.set_inputs()
+        pl.inst.exit_initialization()
+        pl.inst.get_outputs()
+    for pl in plans:
+        if len(pl.src):
+            U[pl.dst] = Y[pl.src]
+        pl.inst.set_inputs()
+        pl.inst.time = t0
+
+
+def _coupled_step(sysm: System, plans, hist: History):
+    """The macro step t -> t + h of the master's algorithm and extrapolation, with the check that
+    every coupling output is finite."""
+    step = STEPS[sysm.d.master.algorithm]
+    p = sysm.d.master.extrapolation
+    Y, U, order = sysm.Y, sysm.U, sysm.order
+    dot, isfinite = np.dot, math.isfinite
+
+    def macro_step(t, h):
+        stale = hist.extrapolate(t + 0.5 * h, p) if p and hist.n > 1 else Y
+        step(plans, t, h, stale, Y, U)
+        if not isfinite(dot(Y, Y)):  # NaN or inf (or an overflow of the square sum)
+            t1 = t + h
+            for n in order:
+                sysm.check_finite(n, t1)
+
+    return macro_step
+
+
+def _fixed_steps(sim, p: int, macro_step, hist: History, record: _Recorder, bar: _ProgressBar, sigint,
+                 clock: _Clock):
+    """Steps of macro_step on the grid t0 + k h, a row every output_interval (rounded to steps)."""
+    t0, t_end, h0 = sim.start_time, sim.stop_time, sim.macro_step
+    every = max(1, int(round(sim.output_interval / h0)))
+    n_steps = int(math.ceil((t_end - t0) / h0 - 1e-9))
+    k = 0
+    while k < n_steps:
+        if sigint.flag:
+            raise KeyboardInterrupt
+        t = t0 + k * h0
+        h = min(h0, t_end - t) if k == n_steps - 1 else h0
+        macro_step(t, h)
+        k += 1
+        t = t0 + k * h0 if k < n_steps else t_end
+        clock.t, clock.steps = t, k
+        if p:
+            hist.push(t)
+        if k % every == 0 or k == n_steps:
+            record(t)
+            bar.update(t)
+
+
+def _loop(sysm: System, d: SystemDefinition, writer: ResultWriter, progress: bool, wall0: float,
+          sigint) -> RunSummary:
+    """Initialize the FMUs and run the macro steps; failures end in the summary's status."""
+    sim, m = d.simulation, d.master
+    t0, t_end = sim.start_time, sim.stop_time
+    plans = build_plans(sysm)
+    record = _Recorder(sysm, writer)
+    hist = History(max(m.extrapolation, 1) + 2, sysm.Y, t0)  # newest first
+    scale = np.abs(sysm.Y).copy()
+    macro_step = _coupled_step(sysm, plans, hist)
+    bar = _ProgressBar(progress, t0, t_end)
+    clock = _Clock(t0)
     status, message = "completed", ""
-    steps = rejected = 0
-    t = t0
-    loop0 = pc()
-    last_pbar = loop0
-    shown = t0
+    rejected = 0
     failed_comp = None
     sysm.failed_variable = None
-    if True:
-        try:
-            initialize()  # (numba compiles on a cold cache happen here: setup, not loop time)
-            record(t0)
-            fmi_rec[0] = 0.0
-            loop0 = last_pbar = pc()
-            if sigint.flag:
-                raise KeyboardInterrupt
-            if not m.step_control:
-                # fixed step: output every `every` steps, exact grid t0 + k h
-                every = max(1, int(round(dt_out / h0)))
-                n_steps = int(math.ceil((t_end - t0) / h0 - 1e-9))
-                k = 0
-                while k < n_steps:
-                    if sigint.flag:
-                        raise KeyboardInterrupt
-                    t = t0 + k * h0
-                    h = min(h0, t_end - t) if k == n_steps - 1 else h0
-                    macro_step(t, h)
-                    k += 1
-                    steps = k
-                    t = t0 + k * h0 if k < n_steps else t_end
-                    if p:
-                        push(t)
-                    if k % every == 0 or k == n_steps:
-                        record(t)
-                        now = pc()
-                        if pbar is not None and now - last_pbar > 0.25:
-                            pbar.update(t - shown)
-                            shown, last_pbar = t, now
-            else:
-                t, steps, rejected = _controlled(d, inst, macro_step, hist, record, scale, sigint,
-                                                 pbar, pc, Y, U, sysm.err_mask)
-        except KeyboardInterrupt:
-            status, message = "interrupted", f"interrupted by the user (SIGINT) at t = {t:.9g} s"
-        except FmuCallError as exc:
-            status, message = "failed", str(exc) + f"; last good step ended at t = {t:.9g} s"
-            failed_comp = exc.instance
-            # a non-finite coupling value that reached the FMU first is the cause: name it
-            for i in range(len(inst)):
-                try:
-                    check_finite(i, exc.time if exc.time is not None else t)
-                except CouplingError as cause:
-                    message = f"{cause}; then {exc}; last good step ended at t = {t:.9g} s"
-                    failed_comp = None
-                    break
-        except CouplingError as exc:
-            status, message = "failed", str(exc) + f"; last good step ended at t = {t:.9g} s"
-            failed_comp = None
-    loop_time = pc() - loop0
-    if pbar is not None:
-        if not m.step_control:
-            pbar.update(max(0.0, t - shown))
-        pbar.close()
-    sysm.failed = failed_comp
-    fin = {names[i]: float(last_row[0][i]) for i in sum_fin} if last_row[0] is not None else {}
-    writer.close(status, message)
-    summary = RunSummary(
-        status=status, message=message, steps=steps, wall_time=_time.perf_counter() - wall0,
-        results_path=writer.path, sim_time=t, start_time=t0, stop_time=t_end, rejected_steps=rejected,
-        loop_time=loop_time, fmi_time=float(sum(fmi_acc) + fmi_rec[0]), setup_time=loop0 - wall0,
-        fmi_time_per_fmu={n: float(v) for n, v in zip(order, fmi_acc)},
-        channel_max={names[i]: float(v) for i, v in zip(sum_max, ch_max)},
-        channel_final=fin, failed_component=failed_comp, failed_variable=sysm.failed_variable,
-        rows=writer.rows)
-    return summary
-
-
-def _controlled(d, inst, macro_step, hist, record, scale, sigint, pbar, pc, Y, U, mask):
-    """Macro-step control with rollback through fmi2GetFMUstate / fmi2SetFMUstate."""
-    sim, m = d.simulation, d.master
-    t0, t_end, dt_out = sim.start_time, sim.stop_time, sim.output_interval
-    for x in inst:
-        if not x.loaded.can_get_state:
-            raise ValueError(f"[master.step_control] needs fmi2GetFMUstate, which FMU {x.name!r} "
-                             f"({x.loaded.model_identifier}) does not support")
-    p = m.extrapolation
-    q = 2 if m.estimator == "doubling" else max(1, p + 1)  # order of the error estimate
-    expo = 1.0 / (q + 1)
-    h = sim.macro_step
-    t = t0
-    steps = rejected = 0
-    next_out = t0 + dt_out
-    shown, last = t0, pc()
-    states = [None] * len(inst)
-    Ysave, Usave = Y.copy(), U.copy()
-    np.maximum(scale, np.abs(Y), out=scale)
-    just_rejected = False
-
-    def rollback():
-        for i, x in enumerate(inst):
-            x.set_state(states[i])
-        Y[:], U[:] = Ysave, Usave
-
+    loop0 = _pc()
     try:
-        while t < t_end - 1e-12 * max(1.0, abs(t_end)):
-            if sigint.flag:
-                raise KeyboardInterrupt
-            for i, x in enumerate(inst):
-                if states[i] is not None:
-                    x.free_state(states[i])
-                states[i] = x.get_state()
-            Ysave[:], Usave[:] = Y, U
-            saved = hist.save()
-            ht = min(h, t_end - t, next_out - t)
-            floor = np.where(mask & (scale > 0), scale, np.inf)
-            macro_step(t, ht)
-            if m.estimator == "extrapolation":
-                if hist.n >= 2:
-                    pred = hist.extrapolate(t + ht, q)
-                    err = float(np.max(np.abs(Y - pred) / floor)) / m.tolerance if Y.size else 0.0
-                else:
-                    err = 0.0  # first step: nothing to compare with
-            else:
-                Yfull = Y.copy()
-                rollback()
-                macro_step(t, 0.5 * ht)
-                hist.push(t + 0.5 * ht)
-                macro_step(t + 0.5 * ht, 0.5 * ht)
-                err = float(np.max(np.abs(Y - Yfull) / floor)) / m.tolerance if Y.size else 0.0
-                err /= (2.0 ** q - 1.0)
-            if err <= 1.0 or ht <= m.min_step * (1 + 1e-12):
-                t = t + ht
-                steps += 1
-                hist.push(t)
-                np.maximum(scale, np.abs(Y), out=scale)
-                if t >= next_out - 1e-9 * dt_out or t >= t_end - 1e-12:
-                    record(t)
-                    next_out += dt_out
-                    now = pc()
-                    if pbar is not None and now - last > 0.25:
-                        pbar.update(t - shown)
-                        shown, last = t, now
-                fac = 2.0 if err == 0.0 else min(2.0, max(0.2, 0.9 * err ** -expo))
-                if just_rejected:  # no growth right after a rejection
-                    fac = min(fac, 1.0)
-                just_rejected = False
-                if ht >= h * (1 - 1e-9) or fac < 1:  # a step cut short by the output grid keeps h
-                    h = min(m.max_step, max(m.min_step, ht * fac))
-            else:
-                rejected += 1
-                just_rejected = True
-                rollback()
-                hist.restore(saved)
-                h = max(m.min_step, ht * max(0.2, 0.9 * err ** -expo))
-    finally:
-        for i, x in enumerate(inst):
-            if states[i] is not None:
-                x.free_state(states[i])
-        if pbar is not None:
-            pbar.n = t - t0
-            pbar.refresh()
-    return t, steps, rejected
+        _initialize(sysm, plans, t0, t_end)  # (numba compiles on a cold cache happen here: setup, not loop time)
+        record(t0)
+        record.fmi_time = 0.0
+        loop0 = bar.last = _pc()
+        if sigint.flag:
+            raise KeyboardInterrupt
+        if not m.step_control:
+            _fixed_steps(sim, m.extrapolation, macro_step, hist, record, bar, sigint, clock)
+        else:
+            clock.t, clock.steps, rejected = controlled_steps(
+                d, [pl.inst for pl in plans], macro_step, hist, record, scale, sigint, bar,
+                sysm.Y, sysm.U, sysm.err_mask)
+    except KeyboardInterrupt:
+        status, message = "interrupted", f"interrupted by the user (SIGINT) at t = {clock.t:.9g} s"
+    except FmuCallError as exc:
+        status = "failed"
+        message, failed_comp = _failure_message(sysm, exc, clock.t)
+    except CouplingError as exc:
+        status, message = "failed", str(exc) + f"; last good step ended at t = {clock.t:.9g} s"
+    loop_time = _pc() - loop0
+    bar.close(None if m.step_control else clock.t)
+    sysm.failed = failed_comp
+    writer.close(status, message)
+    fmi_time = sum(pl.fmi_time for pl in plans)
+    return RunSummary(
+        status=status, message=message, steps=clock.steps, wall_time=_pc() - wall0,
+        results_path=writer.path, sim_time=clock.t, start_time=t0, stop_time=t_end, rejected_steps=rejected,
+        loop_time=loop_time, fmi_time=float(fmi_time + record.fmi_time), setup_time=loop0 - wall0,
+        fmi_time_per_fmu={n: float(pl.fmi_time) for n, pl in zip(sysm.order, plans)},
+        channel_max=record.channel_max(), channel_final=record.channel_final(),
+        failed_component=failed_comp, failed_variable=sysm.failed_variable, rows=writer.rows)
 
 
-class _History:
-    """The last few accepted samples of the coupling outputs, newest first."""
-
-    def __init__(self, size, Y, t0):
-        self.Y = Y
-        self.t = np.zeros(size)
-        self.y = np.zeros((size, Y.size))
-        self.t[0], self.y[0] = t0, Y
-        self.n = 1
-
-    def push(self, t):
-        self.t[1:] = self.t[:-1]
-        self.y[1:] = self.y[:-1]
-        self.t[0] = t
-        self.y[0] = self.Y
-        self.n = min(self.n + 1, self.t.size)
-
-    def save(self):
-        return self.t.copy(), self.y.copy(), self.n
-
-    def restore(self, saved):
-        self.t[:], self.y[:], self.n = saved[0], saved[1], saved[2]
-
-    def extrapolate(self, t_target, order):
-        return _extrapolate(self.t, self.y, self.n, t_target, order)
+def _failure_message(sysm: System, exc: FmuCallError, t: float) -> tuple[str, str | None]:
+    """(message, failed component) of an FMU call error; a non-finite coupling value that reached
+    the FMU first is named as the cause."""
+    for n in sysm.order:
+        try:
+            sysm.check_finite(n, exc.time if exc.time is not None else t)
+        except CouplingError as cause:
+            return f"{cause}; then {exc}; last good step ended at t = {t:.9g} s", None
+    return str(exc) + f"; last good step ended at t = {t:.9g} s", exc.instance
