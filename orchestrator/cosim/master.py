@@ -23,13 +23,12 @@ FMUs, sets parameters, initializes them in dependency order, and runs the macro-
 
 Per FMU and macro step the loop makes one fmi2SetReal, one fmi2DoStep and one fmi2GetReal on
 preallocated ctypes value-reference arrays pointing into numpy buffers; connection values are
-copied with numpy index arrays (:mod:`.plan`; the two coupling steps are in :mod:`.algorithms`,
-step control in :mod:`.step_control`). Recorded outputs that are not coupling variables are read
-only at output times. Failures (an FMU status above warning, a non-finite coupling value, SIGINT) stop
-the run cleanly: the results file keeps every row recorded up to the last good step and is
-marked failed/interrupted with a message naming the FMU and variable.
+copied with numpy index arrays (wiring: :mod:`.plan`; the coupling steps: :mod:`.algorithms`;
+step control: :mod:`.step_control`). Recorded outputs that are not coupling variables are read
+only at output times. Failures (an FMU status above warning, a non-finite coupling value,
+SIGINT) stop the run cleanly: the results file keeps every row recorded up to the last good
+step and is marked failed/interrupted with a message naming the FMU and variable.
 """
-
 from __future__ import annotations
 
 import dataclasses
@@ -59,6 +58,7 @@ _pc = _time.perf_counter
 # ------------------------------------------------------------------------------ setup helpers
 
 def _versions() -> dict:
+    """Versions of Python and of the packages a run depends on (stored in the results)."""
     import platform
 
     out = {"python": platform.python_version()}
@@ -133,14 +133,33 @@ def run_system(definition: SystemDefinition, out_dir, *, stop_time=None, macro_s
         paths = resolve_fmu_paths(d, fmu_dir)
     # SIGINT only sets a flag from here on (a KeyboardInterrupt raised inside an FMU's Python
     # slave would become an FMU error); the loop polls it, also right after the initialization
-    sigint = _Sigint().__enter__()
-    try:
+    with _Sigint() as sigint:
         return _run(d, out_dir, paths, progress, chunk_rows, wall0, sigint)
-    finally:
-        sigint.__exit__()
+
+
+def _metadata(d: SystemDefinition, sysm: System, paths: dict) -> dict:
+    """The run's description stored in the results file."""
+    return {
+        "title": d.title,
+        "system_path": str(d.path) if d.path else None,
+        "versions": _versions(),
+        "simulation": dataclasses.asdict(d.simulation),
+        "master": dataclasses.asdict(d.master),
+        "order": sysm.order,
+        "components": {
+            n: {"fmu": str(paths[n]), "model_identifier": sysm.inst[n].loaded.model_identifier,
+                "guid": sysm.inst[n].md.guid, "station": d.components[n].station,
+                "rotor": d.components[n].rotor, "housing": d.components[n].housing,
+                "parameters": sysm.inst[n].parameter_values()}
+            for n in sysm.order},
+        "bearings": {n: {"rotor": r, "station": s} for n, (r, s) in d.bearings.items()},
+        "connections": [[c.src, c.dst, c.kind] for c in sysm.conns],
+    }
 
 
 def _run(d, out_dir, paths, progress, chunk_rows, wall0, sigint):
+    """Load, check and wire the FMUs, open the results file and run the loop; the FMUs are closed
+    and the results file marked on every way out."""
     sysm = System(d, paths)
     failed_comp = None
     writer = None
@@ -149,22 +168,7 @@ def _run(d, out_dir, paths, progress, chunk_rows, wall0, sigint):
         for name in sysm.order:
             sysm.inst[name].set_parameters(sysm.params[name], f"[components.{name}.parameters]")
         sysm.bind()
-        metadata = {
-            "title": d.title,
-            "system_path": str(d.path) if d.path else None,
-            "versions": _versions(),
-            "simulation": dataclasses.asdict(d.simulation),
-            "master": dataclasses.asdict(d.master),
-            "order": sysm.order,
-            "components": {
-                n: {"fmu": str(paths[n]), "model_identifier": sysm.inst[n].loaded.model_identifier,
-                    "guid": sysm.inst[n].md.guid, "station": d.components[n].station,
-                    "rotor": d.components[n].rotor, "housing": d.components[n].housing,
-                    "parameters": sysm.inst[n].parameter_values()}
-                for n in sysm.order},
-            "bearings": {n: {"rotor": r, "station": s} for n, (r, s) in d.bearings.items()},
-            "connections": [[c.src, c.dst, c.kind] for c in sysm.conns],
-        }
+        metadata = _metadata(d, sysm, paths)
         writer = ResultWriter(out_dir, sysm.channel_specs, metadata, d.source_text, chunk_rows=chunk_rows)
         summary = _loop(sysm, d, writer, progress, wall0, sigint)
         summary.out_dir = out_dir
