@@ -1,21 +1,29 @@
 """The coupling steps, Gauss-Seidel and Jacobi, and the history of coupling outputs they extrapolate.
 
-Both steps take the FMUs' plans (:class:`~orchestrator.cosim.plan.FmuPlan`), the step ``t -> t + h``,
-``stale`` (the coupling outputs at the step start, or their extrapolation to the step midpoint),
-and the buffers ``Y`` (coupling outputs) and ``U`` (inputs); the FMUs write their outputs into
-``Y`` through fmi2GetReal. An fmi2 status above warning raises FmuCallError.
+Both steps take the FMUs' plans (:class:`~orchestrator.cosim.plan.FmuPlan`), the buffers ``Y``
+(coupling outputs, written by the FMUs' fmi2GetReal) and ``U`` (inputs), the :class:`History`
+with the extrapolation order ``p``, a callback for a non-finite coupling output, and the step
+``t -> t + h``. Inputs from FMUs not yet stepped to the step end get the outputs at the step start,
+or with ``p`` > 0 their extrapolation to the step midpoint. An fmi2 status above warning raises
+FmuCallError.
 """
 from __future__ import annotations
 
+import math
 import time as _time
 
 import numpy as np
 
 _pc = _time.perf_counter
+_dot = np.dot
+_isfinite = math.isfinite
+# the fmi2 functions are called through locals (set_real = pl.set_real): CPython does not
+# specialize a method-style call of a callable held in a slot, and these run per FMU and step
 
 
-def gauss_seidel_step(plans, t: float, h: float, stale: np.ndarray, Y: np.ndarray, U: np.ndarray) -> None:
+def gauss_seidel_step(plans, Y, U, hist, p: int, nonfinite, t: float, h: float) -> None:
     """Step the FMUs one after the other; each gets the step-end outputs of those stepped before it."""
+    stale = hist.extrapolate(t + 0.5 * h, p) if p and hist.n > 1 else Y
     t1 = t + h
     for pl in plans:
         if pl.has_stale:
@@ -25,21 +33,27 @@ def gauss_seidel_step(plans, t: float, h: float, stale: np.ndarray, Y: np.ndarra
         a = _pc()
         c = pl.component
         if pl.in_n:
-            st = pl.set_real(c, pl.in_vr, pl.in_n, pl.in_ptr)
+            set_real = pl.set_real
+            st = set_real(c, pl.in_vr, pl.in_n, pl.in_ptr)
             if st > 1:
                 pl.inst._fail("fmi2SetReal", st, t)
-        st = pl.do_step(c, t, h, 1)
+        do_step = pl.do_step
+        st = do_step(c, t, h, 1)
         if st > 1:
             pl.inst._fail("fmi2DoStep", st, t)
         if pl.out_n:
-            st = pl.get_real(c, pl.out_vr, pl.out_n, pl.out_ptr)
+            get_real = pl.get_real
+            st = get_real(c, pl.out_vr, pl.out_n, pl.out_ptr)
             if st > 1:
                 pl.inst._fail("fmi2GetReal", st, t1)
         pl.fmi_time += _pc() - a
+    if not _isfinite(_dot(Y, Y)):  # NaN or inf (or an overflow of the square sum)
+        nonfinite(t1)
 
 
-def jacobi_step(plans, t: float, h: float, stale: np.ndarray, Y: np.ndarray, U: np.ndarray) -> None:
+def jacobi_step(plans, Y, U, hist, p: int, nonfinite, t: float, h: float) -> None:
     """Step every FMU from the step-start outputs: set all inputs, step all, then read all outputs."""
+    stale = hist.extrapolate(t + 0.5 * h, p) if p and hist.n > 1 else Y
     t1 = t + h
     for pl in plans:
         if pl.has_stale:
@@ -48,20 +62,25 @@ def jacobi_step(plans, t: float, h: float, stale: np.ndarray, Y: np.ndarray, U: 
         a = _pc()
         c = pl.component
         if pl.in_n:
-            st = pl.set_real(c, pl.in_vr, pl.in_n, pl.in_ptr)
+            set_real = pl.set_real
+            st = set_real(c, pl.in_vr, pl.in_n, pl.in_ptr)
             if st > 1:
                 pl.inst._fail("fmi2SetReal", st, t)
-        st = pl.do_step(c, t, h, 1)
+        do_step = pl.do_step
+        st = do_step(c, t, h, 1)
         if st > 1:
             pl.inst._fail("fmi2DoStep", st, t)
         pl.fmi_time += _pc() - a
     for pl in plans:
         a = _pc()
         if pl.out_n:
-            st = pl.get_real(pl.component, pl.out_vr, pl.out_n, pl.out_ptr)
+            get_real = pl.get_real
+            st = get_real(pl.component, pl.out_vr, pl.out_n, pl.out_ptr)
             if st > 1:
                 pl.inst._fail("fmi2GetReal", st, t1)
         pl.fmi_time += _pc() - a
+    if not _isfinite(_dot(Y, Y)):
+        nonfinite(t1)
 
 
 STEPS = {"gauss-seidel": gauss_seidel_step, "jacobi": jacobi_step}

@@ -38,6 +38,7 @@ import signal
 import sys
 import threading
 import time as _time
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -300,45 +301,41 @@ def _initialize(sysm: System, plans, t0: float, t_end: float):
 
 
 def _coupled_step(sysm: System, plans, hist: History):
-    """The macro step t -> t + h of the master's algorithm and extrapolation, with the check that
-    every coupling output is finite."""
-    step = STEPS[sysm.d.master.algorithm]
-    p = sysm.d.master.extrapolation
-    Y, U, order = sysm.Y, sysm.U, sysm.order
-    dot, isfinite = np.dot, math.isfinite
+    """The macro step ``macro_step(t, h)`` of the master's algorithm and extrapolation."""
+    m = sysm.d.master
 
-    def macro_step(t, h):
-        stale = hist.extrapolate(t + 0.5 * h, p) if p and hist.n > 1 else Y
-        step(plans, t, h, stale, Y, U)
-        if not isfinite(dot(Y, Y)):  # NaN or inf (or an overflow of the square sum)
-            t1 = t + h
-            for n in order:
-                sysm.check_finite(n, t1)
+    def nonfinite(t1):
+        for n in sysm.order:
+            sysm.check_finite(n, t1)
 
-    return macro_step
+    return partial(STEPS[m.algorithm], plans, sysm.Y, sysm.U, hist, m.extrapolation, nonfinite)
 
 
 def _fixed_steps(sim, p: int, macro_step, hist: History, record: _Recorder, bar: _ProgressBar, sigint,
                  clock: _Clock):
-    """Steps of macro_step on the grid t0 + k h, a row every output_interval (rounded to steps)."""
+    """Fixed macro steps on the grid t0 + k h up to stop_time, a results row every output_interval
+    (rounded to whole steps); ``clock`` ends at the last good step."""
     t0, t_end, h0 = sim.start_time, sim.stop_time, sim.macro_step
     every = max(1, int(round(sim.output_interval / h0)))
     n_steps = int(math.ceil((t_end - t0) / h0 - 1e-9))
     k = 0
-    while k < n_steps:
-        if sigint.flag:
-            raise KeyboardInterrupt
-        t = t0 + k * h0
-        h = min(h0, t_end - t) if k == n_steps - 1 else h0
-        macro_step(t, h)
-        k += 1
-        t = t0 + k * h0 if k < n_steps else t_end
-        clock.t, clock.steps = t, k
-        if p:
-            hist.push(t)
-        if k % every == 0 or k == n_steps:
-            record(t)
-            bar.update(t)
+    try:
+        while k < n_steps:
+            if sigint.flag:
+                raise KeyboardInterrupt
+            t = t0 + k * h0
+            h = min(h0, t_end - t) if k == n_steps - 1 else h0
+            macro_step(t, h)
+            k += 1
+            t = t0 + k * h0 if k < n_steps else t_end
+            if p:
+                hist.push(t)
+            if k % every == 0 or k == n_steps:
+                record(t)
+                bar.update(t)
+    finally:
+        clock.t = t0 if k == 0 else (t0 + k * h0 if k < n_steps else t_end)
+        clock.steps = k
 
 
 def _loop(sysm: System, d: SystemDefinition, writer: ResultWriter, progress: bool, wall0: float,
