@@ -150,11 +150,11 @@ class DirectSubject:
 
 class CoreSubject:
     """FloatingRingBearingCore.step_packed; with ``kernel_only`` the numba kernel
-    (ring_dynamics.advance_kernel, what step_packed calls) is called and timed alone, which gives
+    (ring.kernels.advance_kernel, what step_packed calls) is called and timed alone, which gives
     the share of the core's Python bookkeeping."""
 
     def __init__(self, kernel_only=False):
-        from fmu_bearing.ring import dynamics as rd
+        from fmu_bearing.ring import kernels as rk
         from fmu_bearing.bearing_core import GATHER, FloatingRingBearingCore
 
         self.core = core = FloatingRingBearingCore()
@@ -164,7 +164,7 @@ class CoreSubject:
         self.times = []
         self.kernel_only = kernel_only
         c = core
-        self._kernel = rd.advance_kernel
+        self._kernel = rk.advance_kernel
         self._args = (c.model, c.params, c._coef_i, c._coef_o, c.inputs, self.j, self.h, H, c.y,
                       c.active, c.jac, c.ws, c._scratch, c._iscratch, c._results, GATHER,
                       c._outputs, c._backup)

@@ -6,5 +6,5 @@ numba alone, so that they can be shipped inside an FMU under another package nam
 from .numba_source_stamp import register_source_tree as _register_source_tree
 
 # the kernels here call each other across modules: stamp their numba cache entries with the
-# whole package (a change to film_global.py alone must recompile ring_dynamics' kernels)
+# whole package (a change to film/global_forces.py alone must recompile the ring's kernels)
 _register_source_tree(__path__[0], __path__)

@@ -3,9 +3,9 @@
 numba's on-disk cache (``cache=True``) stamps each entry with the contents of the file that
 defines the kernel. A kernel that calls kernels or reads constants of other modules has their
 code and values compiled into it, so a change in those files alone leaves an entry that numba
-still loads: old constants or old callee code, and no error. (It happened here: a new layout
-constant in ring_dynamics.py, and the cached kernels of orchestrator/reference/monolithic.py read wrong
-parameters.)
+still loads: old constants or old callee code, and no error (e.g. a new layout constant in
+fmu_bearing/ring/state.py, and cached kernels of orchestrator/reference/kernels.py that read the
+parameters at the old offsets).
 
 :func:`register_source_tree` (owner, sources) makes every cached kernel defined under ``owner``
 (a directory or a file) stamp its entries with a SHA-256 over ``sources`` as well (directories:

@@ -308,12 +308,13 @@ def test_step_linearization_tends_to_the_ring_held_one_as_H_vanishes():
 
 @pytest.mark.parametrize("model", ["finite", "short"])
 def test_rigid_mount_step_linearization_matches_the_generic_one(model):
-    """The rigid-mount fast path of ring_dynamics.step_linearization (12 single-film
+    """The rigid-mount fast path of ring.linearization.step_linearization (12 single-film
     evaluations, the inner film's gap perturbation serving journal and ring) against the generic
     forward differences of the whole right-hand side (20 film evaluations): same Z, drift and
     ring Jacobian within the finite-difference error (measured 3e-5 to 1.5e-4 of the largest
     entry, finite film)."""
-    import fmu_bearing.ring.dynamics as rd
+    from fmu_bearing.ring import state as rs
+    from fmu_bearing.ring.linearization import step_linearization
 
     core, _j, _t = _whirl_state("step")
     if model == "short":
@@ -324,19 +325,17 @@ def test_rigid_mount_step_linearization_matches_the_generic_one(model):
                                  -wo * r * math.sin(wo * t), wo * r * math.cos(wo * t), W])
         core.reset(0.0, jn(0.0))
         run(core, lambda t: jn(t + 1e-5), 3e-3, 1e-5)
-    pk = core.params
-    args = (pk[0:rd.N_PARAM], pk[rd.OFF_GI:rd.OFF_GO], pk[rd.OFF_GO:rd.OFF_SCALE], core.model,
-            core._coef_i, pk[rd.OFF_SLICE], pk[rd.OFF_SLICE + 1], pk[rd.OFF_SLICE + 2],
-            core._coef_o, pk[rd.OFF_SLICE + 3], pk[rd.OFF_SLICE + 4], pk[rd.OFF_SLICE + 5],
-            core.inputs[0:5], core.inputs[5:10], core.inputs[10:14], core.inputs[14:18], 1e-5,
-            core.y.copy(), pk[rd.OFF_SCALE:rd.OFF_SLICE], core.active)
+    bearing = rs.unpack_bearing(*core.kernel_arrays)
+    step = rs.unpack_step(core.inputs, 1e-5)
     got = {}
     for generic in (False, True):
         lin, drift, jac, ws = np.zeros(8), np.zeros(2), np.zeros((5, 5)), np.zeros(4)
         # the film results at this state: the core's outputs of its last step
         base_i, base_o = core.film_results()
-        st = rd.step_linearization(*args, lin, drift, jac, ws, np.zeros(rd.SCRATCH_SIZE),
-                                   np.zeros(16, dtype=np.int64), base_i, base_o, generic)
+        res = rs.Results(base_i, base_o, lin, np.zeros(11), np.zeros(3), drift)
+        st = step_linearization(bearing, step, rs.RingState(core.y.copy(), core.active, jac, ws),
+                                res, np.zeros(rs.SCRATCH_SIZE), np.zeros(rs.N_ISCRATCH, dtype=np.int64),
+                                generic)
         assert st == 0 and ws[0] == 2.0
         got[generic] = (lin, drift, jac)
     for a, b in zip(got[False], got[True]):

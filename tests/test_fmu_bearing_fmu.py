@@ -168,7 +168,7 @@ def test_fmu_ships_its_code_under_unique_names(bearing_fmu, md):
     pkg = info["primary_package"]
     assert pkg.startswith("frb_fmu_bearing_") and info["content_hash"] in pkg
     assert info["slave_module"].startswith("FloatingRingBearing_") and info["content_hash"] in info["slave_module"]
-    for f in ("_fmu_support.py", "bearing_core.py", "ring/dynamics.py", "film/global_forces.py", "fmu_interface.py",
+    for f in ("_fmu_support.py", "bearing_core.py", "ring/kernels.py", "film/global_forces.py", "fmu_interface.py",
               "fmu_slave.py"):
         assert f"resources/{pkg}/{f}" in names
     assert any(n.startswith(f"resources/{pkg}/data/") and n.endswith(".npz") for n in names)  # the film table
@@ -265,12 +265,12 @@ def test_numba_kernels_are_compiled_once_and_found_again(clean_runs):
     assert first["package"] == second["package"]
     assert sum(first["misses"].values()) >= 5, first["misses"]  # the first process compiled ...
     assert second["misses"] == {k: 0 for k in second["misses"]}, second["misses"]  # ... the next did not
-    assert second["hits"]["ring_dynamics.step_kernel"] >= 1
+    assert second["hits"]["kernels.step_kernel"] >= 1
     assert second["rows"] == first["rows"]
     (pkg_dir,) = cache.iterdir()
     assert pkg_dir.name == first["package"]
     index = list(pkg_dir.rglob("*.nbi"))
-    assert any("ring_dynamics.step_kernel" in p.name for p in index), index
+    assert any("kernels.step_kernel" in p.name for p in index), index
     assert len(index) >= 5
 
 

@@ -87,13 +87,13 @@ def test_the_bearing_and_reference_kernels_are_stamped_with_their_sources():
     import fmu_bearing
     import fmu_rotor
     from fmu_bearing import numba_source_stamp as ns
-    from fmu_bearing.ring import dynamics as rd
-    from orchestrator.reference import monolithic as reference
+    from fmu_bearing.ring import kernels as rk
+    from orchestrator.reference import kernels as reference
 
     bearing = Path(fmu_bearing.__file__).resolve().parent
-    for kernel, sources in ((rd.step_kernel, {bearing}),
-                            (reference._rhs_kernel, {bearing, Path(fmu_rotor.__file__).resolve().parent,
-                                                     Path(reference.__file__).resolve()})):
+    for kernel, sources in ((rk.step_kernel, {bearing}),
+                            (reference.rhs_kernel, {bearing, Path(fmu_rotor.__file__).resolve().parent,
+                                                    Path(reference.__file__).resolve()})):
         loc = kernel._cache._impl.locator
         assert isinstance(loc, ns.SourceTreeLocator)
         assert {Path(s) for s in loc._sources} == sources

@@ -26,6 +26,7 @@ raised whenever eps > eps_c.
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 import numba as nb
 
@@ -44,13 +45,21 @@ N_GEOM = 8
 R_FX, R_FY, R_TJ, R_TB, R_EPS, R_OMEGA_EFF, R_HMIN, R_DISS, R_CONTACT, R_NORMAL, R_PMAX = range(11)
 N_RES = 11
 
+#: status codes of film_global (the ring kernels add theirs, ring.state.STATUS_TEXT)
 ST_OK, ST_NONFINITE, ST_TABLE = 0, 1, 2
+
+#: One film as the kernels see it: its force model (MODEL_*), its slice of the film table
+#: (coefficients ``coef``, grid steps ``du``, ``dalpha`` and ``eps_max``, film_table.eval_slice;
+#: unused by the short-bearing law) and its geometry vector ``geom`` (G_* layout).
+Film = namedtuple("Film", ("model", "coef", "du", "dalpha", "eps_max", "geom"))
 
 
 @nb.njit(cache=True)
-def film_global(model, coef, du, dalpha, eps_max, geom, dx, dy, vx, vy, omega_j, omega_b,
-                work, res):
-    """Evaluate one film; returns ST_OK or an error status.  See the module docstring."""
+def film_global(film, dx, dy, vx, vy, omega_j, omega_b, work, res):
+    """Evaluate one film at gap D = (dx, dy), rate V = (vx, vy) and member spins omega_j,
+    omega_b into ``res`` (R_* layout); returns ST_OK or an error status.  See the module
+    docstring."""
+    geom = film.geom
     c = geom[G_C]
     diameter = geom[G_D]
     width = geom[G_B]
@@ -87,8 +96,8 @@ def film_global(model, coef, du, dalpha, eps_max, geom, dx, dy, vx, vy, omega_j,
             alpha += 2.0 * math.pi
     else:
         alpha = 0.5 * math.pi
-    if model == MODEL_FINITE:
-        st = eval_slice(coef, du, dalpha, eps_max, eps_f, alpha, work)
+    if film.model == MODEL_FINITE:
+        st = eval_slice(film.coef, film.du, film.dalpha, film.eps_max, eps_f, alpha, work)
         if st != 0:
             return ST_TABLE
         phi_r = work[F_FORCE_R, 0]

@@ -28,7 +28,7 @@ from scipy.optimize import brentq
 
 from ..bearing_core import BearingError, FloatingRingBearingCore
 from ..film.table import default_table
-from ..ring import dynamics as rd
+from ..ring.state import N_JOURNAL, N_STATE
 
 #: Newton tolerance of a film solve: residual force relative to the load
 FORCE_RTOL = 1e-10
@@ -106,8 +106,8 @@ class FilmModel:
         self.j_ring = p["ring.J"]
         self.g = p["gravity"]
         self.eta_inner, self.eta_outer = self.core.viscosities
-        self._y = np.zeros(rd.N_STATE)
-        self._j = np.zeros(rd.N_JOURNAL)
+        self._y = np.zeros(N_STATE)
+        self._j = np.zeros(N_JOURNAL)
 
     def clearance(self, film: str) -> float:
         return self.p[f"{film}.C"]
