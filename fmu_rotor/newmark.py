@@ -29,8 +29,27 @@ the step reduces to the trapezoidal rule with the bearing force held at F0.
 """
 from __future__ import annotations
 
+from collections import namedtuple
+
 import numpy as np
 from numba import njit
+
+#: The rotor's matrices and loads, constant over a run: mass M, stiffness K, gyroscopic G
+#: (n x n), unbalance load vectors P_unb (n x 2 n_unb) with m e ``me`` and phases ``beta``
+#: (n_unb), gravity load ``fg`` (n), station DOFs ``st`` (x, y per station, flat) and probe rows
+#: ``T_probe`` (2 n_probe x n).
+RotorMatrices = namedtuple("RotorMatrices", ("M", "K", "G", "P_unb", "me", "beta", "fg", "st",
+                                             "T_probe"))
+#: The cached factors of A(om_ref) (:func:`factorize`): A^-1, A^-1 U, W = U^T A^-1 U, and om_ref.
+StepFactors = namedtuple("StepFactors", ("Ainv", "AinvU", "W", "om_ref"))
+#: One macro step's speed data: length h, Newmark sub-steps n_sub, rotor angle and speed at its
+#: start (phi0, w0) and end (phi1, w1).
+StepSpeed = namedtuple("StepSpeed", ("h", "n_sub", "phi0", "w0", "phi1", "w1"))
+#: status codes of the step
+ST_OK, ST_NONFINITE_INPUT, ST_SINGULAR, ST_NONFINITE_RESULT = 0, 1, 2, 3
+STATUS_TEXT = {ST_NONFINITE_INPUT: "non-finite bearing force or linearization input",
+               ST_SINGULAR: "singular bearing linearization update (I - D W)",
+               ST_NONFINITE_RESULT: "non-finite rotor state after the step"}
 
 
 @njit(cache=True, fastmath={"reassoc", "contract"})
@@ -72,8 +91,8 @@ def _small_solve(A, b):
 def _bearing_gain(dFdx, dFdv, h, W, Mk):
     """Mk = (I - D W)^-1 D with D = Kb + (2/h) Cb (block diagonal, one 2x2 block per station),
     the bearing part of the Woodbury update (module doc); it depends on the step size and the
-    linearization only, so the sub-steps of a call share it.  Returns 0, 1 for a non-finite
-    linearization, 2 for a singular I - D W."""
+    linearization only, so the sub-steps of a call share it.  Returns ST_OK,
+    ST_NONFINITE_INPUT for a non-finite linearization, ST_SINGULAR for a singular I - D W."""
     nst = dFdx.shape[0]
     m = 2 * nst
     D = np.zeros((m, m))
@@ -83,7 +102,7 @@ def _bearing_gain(dFdx, dFdv, h, W, Mk):
                 a = dFdx[s, i, j]
                 b = dFdv[s, i, j]
                 if not (np.isfinite(a) and np.isfinite(b)):
-                    return 1
+                    return ST_NONFINITE_INPUT
                 D[2 * s + i, 2 * s + j] = a + 2.0 / h * b
     IDW = np.empty((m, m))  # I - D W
     for i in range(m):
@@ -100,10 +119,10 @@ def _bearing_gain(dFdx, dFdv, h, W, Mk):
             for j in range(m):
                 Wk[i, j] = IDW[i, j]
         if not _small_solve(Wk, col):
-            return 2
+            return ST_SINGULAR
         for i in range(m):
             Mk[i, c] = col[i]
-    return 0
+    return ST_OK
 
 
 @njit(cache=True, fastmath={"reassoc", "contract"})
@@ -132,10 +151,13 @@ def _woodbury(r, Ainv, AinvU, Mk, st, out, z):
 
 
 @njit(cache=True, fastmath={"reassoc", "contract"})
-def _newmark_core(q, v, F0, dFdv, M, K, G, Ainv, AinvU, Mk, st, P_unb, me, beta, fg,
-                  h, phi0, w0, phi1, w1, alpha, om_ref, work):
-    """:func:`newmark_step` with the bearing gain Mk given.  Returns 0, 1 for a non-finite
-    F0, 3 for a non-finite result; (q, v) change only on success."""
+def _newmark_core(q, v, F0, dFdv, rotor, factors, Mk, h, phi0, w0, phi1, w1, alpha, work):
+    """:func:`newmark_step` with the bearing gain Mk given.  Returns ST_OK, ST_NONFINITE_INPUT
+    for a non-finite F0, ST_NONFINITE_RESULT for a non-finite result; (q, v) change only on
+    success."""
+    M, K, G, P_unb, me, beta, fg, st = (rotor.M, rotor.K, rotor.G, rotor.P_unb, rotor.me,
+                                        rotor.beta, rotor.fg, rotor.st)
+    Ainv, AinvU, om_ref = factors.Ainv, factors.AinvU, factors.om_ref
     n = q.shape[0]
     nst = F0.shape[0]
     r = work[0]
@@ -145,7 +167,7 @@ def _newmark_core(q, v, F0, dFdv, M, K, G, Ainv, AinvU, Mk, st, P_unb, me, beta,
     for s in range(nst):
         for i in range(2):
             if not np.isfinite(F0[s, i]):
-                return 1
+                return ST_NONFINITE_INPUT
     # ---- right-hand side
     dom = w1 - w0
     c4h = 4.0 / h
@@ -190,25 +212,27 @@ def _newmark_core(q, v, F0, dFdv, M, K, G, Ainv, AinvU, Mk, st, P_unb, me, beta,
             dq[i] += corr[i]
     for i in range(n):
         if not np.isfinite(dq[i]):
-            return 3
+            return ST_NONFINITE_RESULT
     for i in range(n):
         q[i] += dq[i]
         v[i] = 2.0 / h * dq[i] - v[i]
-    return 0
+    return ST_OK
 
 
 @njit(cache=True, fastmath={"reassoc", "contract"})
-def newmark_step(q, v, F0, dFdx, dFdv, M, K, G, Ainv, AinvU, W, st, P_unb, me, beta, fg,
-                 h, phi0, w0, phi1, w1, alpha, om_ref, work):
-    """Advance (q, v) in place by one step.  Returns 0 on success, 1 for a non-finite
-    input, 2 for a singular bearing update, 3 for a non-finite result."""
+def newmark_step(q, v, F0, dFdx, dFdv, rotor, factors, h, phi0, w0, phi1, w1, alpha, work):
+    """Advance (q, v) in place by one step of h from (phi0, w0) to (phi1, w1) with the
+    angular acceleration ``alpha``; ``rotor`` a :data:`RotorMatrices`, ``factors`` the
+    :data:`StepFactors` of h (both as records or plain tuples in their field order).  Returns
+    ST_OK, ST_NONFINITE_INPUT, ST_SINGULAR (bearing update) or ST_NONFINITE_RESULT."""
+    rm = RotorMatrices(*rotor)
+    fac = StepFactors(*factors)
     m = 2 * F0.shape[0]
     Mk = np.empty((m, m))
-    status = _bearing_gain(dFdx, dFdv, h, W, Mk)
-    if status != 0:
+    status = _bearing_gain(dFdx, dFdv, h, fac.W, Mk)
+    if status != ST_OK:
         return status
-    return _newmark_core(q, v, F0, dFdv, M, K, G, Ainv, AinvU, Mk, st, P_unb, me, beta, fg,
-                         h, phi0, w0, phi1, w1, alpha, om_ref, work)
+    return _newmark_core(q, v, F0, dFdv, rm, fac, Mk, h, phi0, w0, phi1, w1, alpha, work)
 
 
 #: Default largest Newmark sub-step of one rotor step [s] (RotorCore ``max_substep``, the FMU's
@@ -221,10 +245,14 @@ N_STATION_INPUTS = 12
 
 
 @njit(cache=True, fastmath={"reassoc", "contract"})
-def newmark_step_packed(q, v, inputs, F0, dFdx, dFdv, M, K, G, Ainv, AinvU, W, st, P_unb, me,
-                        beta, fg, h, n_sub, phi0, w0, phi1, w1, om_ref, work, T_probe, out):
+def newmark_step_packed(q, v, inputs, rotor, factors, speed, bearing_work, work, out):
     """One macro step of length h as ``n_sub`` equal :func:`newmark_step` sub-steps, from the
     packed inputs (n_st x N_STATION_INPUTS, flat: F, dF/dx, dF/dv, drift per station).
+
+    ``rotor`` (:data:`RotorMatrices`), ``factors`` (:data:`StepFactors` of the sub-step h /
+    n_sub) and ``speed`` (:data:`StepSpeed`) are plain tuples in their records' field order:
+    numba types a plain tuple argument as fast as single arrays, a namedtuple about 10 us
+    slower per call.  ``bearing_work`` = (F0, dFdx, dFdv) are work arrays.
 
     Within the macro step the bearing force is the linear-implicit model of rotor_core.step,
     F(t_n + tau) = F + drift tau/h + Kb (x(tau) - x_n) + Cb (v(tau) - v_n): sub-step j starts
@@ -233,9 +261,14 @@ def newmark_step_packed(q, v, inputs, F0, dFdx, dFdv, M, K, G, Ainv, AinvU, W, s
     n_sub)); n_sub = 1 is one Newmark step.  The speed is linear in time over the macro step and
     the angle phi0 + w0 tau + (w1 - w0) tau^2/(2h), ending at phi1 (the step-mean acceleration,
     as for one step).  The bearing gain (:func:`_bearing_gain`) is formed once for all sub-steps.
-    F0, dFdx, dFdv are work arrays; ``work`` has 5 rows of n (rows 3, 4 keep q, v to restore them
-    when a sub-step fails).  On success ``out`` gets :func:`rotor_outputs`.  Returns
-    newmark_step's status (q, v unchanged on failure)."""
+    ``work`` has 5 rows of n (rows 3, 4 keep q, v to restore them when a sub-step fails).  On
+    success ``out`` gets :func:`rotor_outputs`.  Returns newmark_step's status (q, v unchanged
+    on failure)."""
+    rm = RotorMatrices(*rotor)
+    fac = StepFactors(*factors)
+    h, n_sub, phi0, w0, phi1, w1 = speed
+    F0, dFdx, dFdv = bearing_work
+    st = rm.st
     nst = F0.shape[0]
     n = q.shape[0]
     hs = h / n_sub
@@ -250,8 +283,8 @@ def newmark_step_packed(q, v, inputs, F0, dFdx, dFdv, M, K, G, Ainv, AinvU, W, s
                 dFdx[s, i, j] = inputs[b + 2 + 2 * i + j]
                 dFdv[s, i, j] = inputs[b + 6 + 2 * i + j]
     Mk = np.empty((2 * nst, 2 * nst))
-    status = _bearing_gain(dFdx, dFdv, hs, W, Mk)  # one per call: the sub-steps share it
-    if status != 0:
+    status = _bearing_gain(dFdx, dFdv, hs, fac.W, Mk)  # one per call: the sub-steps share it
+    if status != ST_OK:
         return status
     pa = phi0
     wa = w0
@@ -277,17 +310,16 @@ def newmark_step_packed(q, v, inputs, F0, dFdx, dFdv, M, K, G, Ainv, AinvU, W, s
             tau = (k + 1) * hs
             pb = phi0 + w0 * tau + 0.5 * alpha * tau * tau
             wb = w0 + alpha * tau
-        status = _newmark_core(q, v, F0, dFdv, M, K, G, Ainv, AinvU, Mk, st, P_unb, me, beta,
-                               fg, hs, pa, wa, pb, wb, alpha, om_ref, work)
-        if status != 0:
+        status = _newmark_core(q, v, F0, dFdv, rm, fac, Mk, hs, pa, wa, pb, wb, alpha, work)
+        if status != ST_OK:
             for i in range(n):
                 q[i] = work[3, i]
                 v[i] = work[4, i]
             return status
         pa = pb
         wa = wb
-    rotor_outputs(q, v, st, w1, phi1, T_probe, out)
-    return 0
+    rotor_outputs(q, v, st, w1, phi1, rm.T_probe, out)
+    return ST_OK
 
 
 @njit(cache=True)

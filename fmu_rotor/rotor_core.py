@@ -11,15 +11,10 @@ import numpy as np
 
 from .assembly import assemble, reduce_massless
 from .craig_bampton import craig_bampton
-from .newmark import DEFAULT_MAX_SUBSTEP, N_STATION_INPUTS, factorize, newmark_step_packed
+from .newmark import (DEFAULT_MAX_SUBSTEP, N_STATION_INPUTS, ST_OK, STATUS_TEXT, RotorMatrices,
+                      factorize, newmark_step_packed)
 from .rotor_file import RotorDefinition
 from .speed import RunUpProfile
-
-_STATUS = {
-    1: "non-finite bearing force or linearization input",
-    2: "singular bearing linearization update (I - D W)",
-    3: "non-finite rotor state after the step",
-}
 
 
 class RotorState:
@@ -170,6 +165,9 @@ class RotorCore:
         nst = len(self.station_names)
         self._bearing_work = (np.zeros((nst, 2)), np.zeros((nst, 2, 2)), np.zeros((nst, 2, 2)))
         self._out = np.zeros(4 * nst + 2 + self._Tprobe.shape[0])
+        # the step kernel's RotorMatrices, as the plain tuple it takes (newmark_step_packed)
+        self._rotor_matrices = tuple(RotorMatrices(self._M, self._K, self._G, self._P, self._me,
+                                                   self._beta, self._fg, self._st, self._Tprobe))
         self._cache_key = None
         self._cache = None
         self.reset()
@@ -350,13 +348,12 @@ class RotorCore:
         (Ainv, AinvU, W), om_ref = self._factors(h / n_sub, w1)
         if out is None:
             out = self._out
-        F0, dFdx, dFdv = self._bearing_work
-        status = newmark_step_packed(self.q, self.v, inputs, F0, dFdx, dFdv, self._M, self._K,
-                                     self._G, Ainv, AinvU, W, self._st, self._P, self._me,
-                                     self._beta, self._fg, h, n_sub, phi0, w0, phi1, w1, om_ref,
-                                     self._work, self._Tprobe, out)
-        if status != 0:
-            raise ValueError(f"rotor step at t = {t} s failed: {_STATUS.get(status, status)}")
+        # (plain tuples in the field order of StepFactors and StepSpeed)
+        status = newmark_step_packed(self.q, self.v, inputs, self._rotor_matrices,
+                                     (Ainv, AinvU, W, om_ref), (h, n_sub, phi0, w0, phi1, w1),
+                                     self._bearing_work, self._work, out)
+        if status != ST_OK:
+            raise ValueError(f"rotor step at t = {t} s failed: {STATUS_TEXT.get(status, status)}")
         self.time = t + h
         self.omega = w1
         self.phi = phi1

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from fmu_rotor.newmark import factorize, newmark_step
+from fmu_rotor.newmark import RotorMatrices, StepFactors, factorize, newmark_step
 from fmu_rotor.rotor_core import RotorCore
 from fmu_rotor.rotor_file import DEFAULT_ROTOR_FILE, Damping, Gravity, load_rotor_file
 from fmu_rotor.speed import RunUpProfile
@@ -99,8 +99,9 @@ def test_woodbury_step_matches_dense_solve(turbo):
     phi0, phi1 = 0.3, 0.3 + h * (w0 + w1) / 2
     alpha = (w1 - w0) / h
     qk, vk = q.copy(), v.copy()
-    status = newmark_step(qk, vk, F0, dFdx, dFdv, M, K, G, Ainv, AinvU, W, st, core._P, core._me, core._beta,
-                          core._fg, h, phi0, w0, phi1, w1, alpha, om_ref, np.zeros((3, n)))
+    rotor = RotorMatrices(M, K, G, core._P, core._me, core._beta, core._fg, st, core._Tprobe)
+    status = newmark_step(qk, vk, F0, dFdx, dFdv, rotor, StepFactors(Ainv, AinvU, W, om_ref), h, phi0, w0,
+                          phi1, w1, alpha, np.zeros((3, n)))
     assert status == 0
     # dense reference
     B = np.zeros((n, 4))
