@@ -15,7 +15,8 @@ from .linearization import outputs, step_linearization
 from .residual import evaluate
 from .state import (N_HOUSING, N_INPUTS, N_JOURNAL, N_RESULTS, N_STATE, N_WS, P_ELASTIC,
                     P_FIXED, P_INPUTS_AT, P_LIN, P_RESIDUAL, ST_NEWTON, WS_RESID_H, WS_RESID_X,
-                    WS_RESID_Y, RingState, Step, table_work, unpack_bearing, unpack_results)
+                    WS_RESID_Y, RingState, table_work, unpack_bearing, unpack_results,
+                    unpack_step)
 
 
 @nb.njit(cache=True)
@@ -29,9 +30,8 @@ def step_kernel(model, params, coef_i, coef_o, inputs, big_h, y, active, jac, ws
     added to the drift of the next step."""
     b = unpack_bearing(model, params, coef_i, coef_o)
     p = b.p
-    step = Step(inputs[0:N_JOURNAL], inputs[N_JOURNAL:2 * N_JOURNAL],
-                inputs[2 * N_JOURNAL:2 * N_JOURNAL + N_HOUSING],
-                inputs[2 * N_JOURNAL + N_HOUSING:N_INPUTS], big_h if do_advance else 0.0)
+    # (the outputs of a call without advancing are those of the journal at the step start)
+    step = unpack_step(inputs, big_h if do_advance else 0.0)
     j0, j1 = step.j0, step.j1
     ring = RingState(y, active, jac, ws)
     if do_advance:

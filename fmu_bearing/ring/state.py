@@ -56,7 +56,6 @@ OFF_SLICE = OFF_SCALE + N_STATE
 N_PACKED = OFF_SLICE + 6
 # inputs = [journal at t (5) | journal at t + H (5) | housing at t (4) | housing at t + H (4)]
 N_INPUTS = 2 * N_JOURNAL + 2 * N_HOUSING
-N_OUT = 30
 # results = out_i (N_RES) | out_o (N_RES) | lin (8) | extra (11) |
 #           ring omega, ring speed ratio, power loss
 OFF_LIN = 2 * N_RES
@@ -145,6 +144,7 @@ def active_states(p: dict) -> list:
 #   outputs              head | dy N_STATE | res N_RES | fp 2 | fm 2
 #   step_linearization   head | res_i, res_o N_RES | f0, f1, yy N_STATE | A, M na x na
 #                        | Fz 2 x na | rhs na x 5 | Fu 2 x 4 | jp 5 | col na   iscratch: piv na
+#   derivatives_kernel   head (its table work only)
 #
 # The calls of one macro step (advance, outputs, step_linearization) use the vector one after
 # the other; nothing is handed from one to the next through it.
