@@ -31,7 +31,7 @@ from collections import namedtuple
 import numba as nb
 
 from .kinematics import couette_torque, force_scale
-from .table import F_FORCE_R, F_FORCE_T, F_P_MAX, eval_slice
+from .table import F_FORCE_R, F_FORCE_T, F_P_MAX, OK as TABLE_OK, eval_slice
 from .short_bearing import short_bearing_coefficients
 
 EPS_REG = 1e-6
@@ -98,7 +98,7 @@ def film_global(film, dx, dy, vx, vy, omega_j, omega_b, work, res):
         alpha = 0.5 * math.pi
     if film.model == MODEL_FINITE:
         st = eval_slice(film.coef, film.du, film.dalpha, film.eps_max, eps_f, alpha, work)
-        if st != 0:
+        if st != TABLE_OK:
             return ST_TABLE
         phi_r = work[F_FORCE_R, 0]
         phi_t = work[F_FORCE_T, 0]

@@ -9,8 +9,9 @@ kernels (fmu_bearing.ring.kernels: derivatives_kernel for f_s and F_s, step_kern
 outputs) on the arrays of its ``kernel_arrays``; the active states of bearing b are
 ``act_idx[act_ptr[b]:act_ptr[b + 1]]``, at ``z[soff[b]:]``, the others stay at ``ybase[b]``.
 
-Status of the kernels: 0, :data:`NONFINITE` for a non-finite derivative, or the failing
-bearing's status (fmu_bearing.ring.state.STATUS_TEXT) * :data:`BEARING` + bearing index + 1.
+Status of the kernels: :data:`OK`, :data:`NONFINITE` for a non-finite derivative, or the
+failing bearing's status (fmu_bearing.ring.state.STATUS_TEXT) * :data:`BEARING` + bearing
+index + 1.
 """
 from __future__ import annotations
 
@@ -22,7 +23,7 @@ import numpy as np
 
 import fmu_bearing
 import fmu_rotor
-from fmu_bearing.film.global_forces import G_C, N_RES, R_FX, R_FY
+from fmu_bearing.film.global_forces import G_C, N_RES, R_FX, R_FY, ST_OK
 from fmu_bearing.numba_source_stamp import register_source_tree
 from fmu_bearing.ring.kernels import derivatives_kernel, step_kernel
 from fmu_bearing.ring.state import (N_INPUTS, N_ISCRATCH, N_RESULTS, N_STATE, N_WS, SCRATCH_SIZE,
@@ -35,8 +36,8 @@ from fmu_rotor.newmark import rotor_outputs
 register_source_tree(__file__, (os.path.dirname(fmu_bearing.__file__),
                                 os.path.dirname(fmu_rotor.__file__), __file__))
 
-#: kernel status: a non-finite derivative
-NONFINITE = 1
+#: kernel status: success, a non-finite derivative
+OK, NONFINITE = 0, 1
 #: kernel status of a failing bearing b: its status * BEARING + b + 1
 BEARING = 100
 
@@ -103,7 +104,7 @@ def rhs_kernel(t, z, dz, n, AK, AC, AG, bfg, BP, me, beta, Bst, st, pr, models, 
         # (a massless mount's rate yb[7:9] is solved inside the bearing's evaluate, by Newton)
         status = derivatives_kernel(models[b], plist[b], cilist[b], colist[b], yb, jm, hm,
                                     scratch, res, dy)
-        if status != 0:
+        if status != ST_OK:
             return status * BEARING + b + 1
         fx = res[R_FX]
         fy = res[R_FY]
@@ -118,7 +119,7 @@ def rhs_kernel(t, z, dz, n, AK, AC, AG, bfg, BP, me, beta, Bst, st, pr, models, 
     for i in range(z.shape[0]):
         if not math.isfinite(dz[i]):
             return NONFINITE
-    return 0
+    return OK
 
 
 @nb.njit(cache=True)
@@ -178,7 +179,7 @@ def jac_kernel(t, z, J, n, AK, AC, AG, Bst, st, pr, models, plist, cilist, colis
                     ybp[k] += s * d
                 status = derivatives_kernel(models[b], plist[b], cilist[b], colist[b], ybp, jp,
                                             hm, scratch, res, dyp if sgn == 0 else dym)
-                if status != 0:
+                if status != ST_OK:
                     return status * BEARING + b + 1
                 if sgn == 0:
                     fpx = res[R_FX]
@@ -192,7 +193,7 @@ def jac_kernel(t, z, J, n, AK, AC, AG, Bst, st, pr, models, plist, cilist, colis
                 r = soff[b] + a2 - act_ptr[b]
                 kk = act_idx[a2]
                 J[r, zc] += (dyp[kk] - dym[kk]) / (2.0 * d)
-    return 0
+    return OK
 
 
 @nb.njit(cache=True)
@@ -227,14 +228,14 @@ def sample_kernel(t, z, row, n, st_all, b_station, Tprobe, pr, st, models, plist
         _bearing_at(b, z, n, om, st, soff, act_ptr, act_idx, ybase, yb, jm)
         status = derivatives_kernel(models[b], plist[b], ci, colist[b], yb, jm, hm, scratch, res,
                                     dy)
-        if status != 0:
+        if status != ST_OK:
             return status * BEARING + b + 1
         for m in range(5):
             inputs[m] = jm[m]
             inputs[5 + m] = jm[m]
         status = step_kernel(models[b], plist[b], ci, colist[b], inputs, 0.0, yb, active, jac,
                              ws, scratch, iscratch, results, False, gather, out)
-        if status != 0:
+        if status != ST_OK:
             return status * BEARING + b + 1
         for m in range(out.shape[0]):
             row[k + m] = out[m]
@@ -246,4 +247,4 @@ def sample_kernel(t, z, row, n, st_all, b_station, Tprobe, pr, st, models, plist
         for m in range(4):
             row[k + 5 + m] = 0.0
         k += 9
-    return 0
+    return OK

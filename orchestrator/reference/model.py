@@ -33,7 +33,7 @@ from fmu_bearing.bearing_params import OUTPUTS as _BEARING_OUTPUT_SPECS
 from fmu_bearing.ring.state import N_PACKED, N_STATE, STATUS_TEXT, state_scales
 from fmu_rotor.fmu_interface import STATION_INPUTS as _ROTOR_STATION_INPUTS
 
-from .kernels import BEARING, NONFINITE, jac_kernel, rhs_kernel, sample_kernel, speed
+from .kernels import BEARING, NONFINITE, OK, jac_kernel, rhs_kernel, sample_kernel, speed
 
 ROTOR_FMU = "FlexibleRotor"
 BEARING_FMU = "FloatingRingBearing"
@@ -255,7 +255,7 @@ class MonolithicModel:
                         self.col, self.soff, self.act_ptr, self.act_idx, self.ybase,
                         self._yfull, self._forces)
         self.n_rhs += 1
-        if st != 0:
+        if st != OK:
             self._raise(st, t)
         return dz
 
@@ -265,7 +265,7 @@ class MonolithicModel:
                         self.models, self.plist, self.cil, self.col, self.soff, self.act_ptr,
                         self.act_idx, self.ybase)
         self.n_jac += 1
-        if st != 0:
+        if st != OK:
             self._raise(st, t)
         return J
 
@@ -321,7 +321,7 @@ class MonolithicModel:
                            self.b_station, self.T_probe, self.pr, self.st, self.models, self.plist,
                            self.cil, self.col, self.soff, self.act_ptr, self.act_idx, self.ybase,
                            _GATHER, self._fsel)
-        if st != 0:
+        if st != OK:
             self._raise(st, t)
         return row
 
