@@ -150,11 +150,12 @@ def _woodbury(r, Ainv, AinvU, Mk, st, out, z):
         out[i] += s
 
 
-@njit(cache=True, fastmath={"reassoc", "contract"})
-def _newmark_core(q, v, F0, dFdv, rotor, factors, Mk, h, phi0, w0, phi1, w1, alpha, work):
-    """:func:`newmark_step` with the bearing gain Mk given.  Returns ST_OK, ST_NONFINITE_INPUT
-    for a non-finite F0, ST_NONFINITE_RESULT for a non-finite result; (q, v) change only on
-    success."""
+@njit(cache=True, fastmath={"reassoc", "contract"}, _nrt=False)
+def _newmark_core(q, v, F0, dFdv, rotor, factors, Mk, h, phi0, w0, phi1, w1, alpha, work, z):
+    """:func:`newmark_step` with the bearing gain Mk given (``z``: work of 2 n_st).  Returns
+    ST_OK, ST_NONFINITE_INPUT for a non-finite F0, ST_NONFINITE_RESULT for a non-finite result;
+    (q, v) change only on success.  Compiled without numba's reference counting (it allocates
+    nothing): the arrays it takes out of its records then cost nothing per sub-step."""
     M, K, G, P_unb, me, beta, fg, st = (rotor.M, rotor.K, rotor.G, rotor.P_unb, rotor.me,
                                         rotor.beta, rotor.fg, rotor.st)
     Ainv, AinvU, om_ref = factors.Ainv, factors.AinvU, factors.om_ref
@@ -163,7 +164,6 @@ def _newmark_core(q, v, F0, dFdv, rotor, factors, Mk, h, phi0, w0, phi1, w1, alp
     r = work[0]
     dq = work[1]
     corr = work[2]
-    z = np.empty(2 * nst)
     for s in range(nst):
         for i in range(2):
             if not np.isfinite(F0[s, i]):
@@ -232,7 +232,8 @@ def newmark_step(q, v, F0, dFdx, dFdv, rotor, factors, h, phi0, w0, phi1, w1, al
     status = _bearing_gain(dFdx, dFdv, h, fac.W, Mk)
     if status != ST_OK:
         return status
-    return _newmark_core(q, v, F0, dFdv, rm, fac, Mk, h, phi0, w0, phi1, w1, alpha, work)
+    return _newmark_core(q, v, F0, dFdv, rm, fac, Mk, h, phi0, w0, phi1, w1, alpha, work,
+                         np.empty(m))
 
 
 #: Default largest Newmark sub-step of one rotor step [s] (RotorCore ``max_substep``, the FMU's
@@ -283,6 +284,7 @@ def newmark_step_packed(q, v, inputs, rotor, factors, speed, bearing_work, work,
                 dFdx[s, i, j] = inputs[b + 2 + 2 * i + j]
                 dFdv[s, i, j] = inputs[b + 6 + 2 * i + j]
     Mk = np.empty((2 * nst, 2 * nst))
+    z = np.empty(2 * nst)
     status = _bearing_gain(dFdx, dFdv, hs, fac.W, Mk)  # one per call: the sub-steps share it
     if status != ST_OK:
         return status
@@ -310,7 +312,7 @@ def newmark_step_packed(q, v, inputs, rotor, factors, speed, bearing_work, work,
             tau = (k + 1) * hs
             pb = phi0 + w0 * tau + 0.5 * alpha * tau * tau
             wb = w0 + alpha * tau
-        status = _newmark_core(q, v, F0, dFdv, rm, fac, Mk, hs, pa, wa, pb, wb, alpha, work)
+        status = _newmark_core(q, v, F0, dFdv, rm, fac, Mk, hs, pa, wa, pb, wb, alpha, work, z)
         if status != ST_OK:
             for i in range(n):
                 q[i] = work[3, i]

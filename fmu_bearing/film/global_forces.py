@@ -54,7 +54,7 @@ ST_OK, ST_NONFINITE, ST_TABLE = 0, 1, 2
 Film = namedtuple("Film", ("model", "coef", "du", "dalpha", "eps_max", "geom"))
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, _nrt=False)
 def film_global(film, dx, dy, vx, vy, omega_j, omega_b, work, res):
     """Evaluate one film at gap D = (dx, dy), rate V = (vx, vy) and member spins omega_j,
     omega_b into ``res`` (R_* layout); returns ST_OK or an error status.  See the module

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numba as nb
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, _nrt=False)
 def lu_factor(a, piv, n):
     """In-place LU with partial pivoting of the leading n x n block of ``a``: L below the
     diagonal, U on and above it, the row swapped into row k in ``piv[k]``.  Returns False for a
@@ -35,7 +35,7 @@ def lu_factor(a, piv, n):
     return True
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, _nrt=False)
 def lu_solve(a, piv, b, n):
     """b <- A^-1 b from the factors of :func:`lu_factor` (row swaps, then L y = P b, U x = y)."""
     for k in range(n):

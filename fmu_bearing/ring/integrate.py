@@ -29,7 +29,7 @@ _GAMMA = 1.0 - 1.0 / math.sqrt(2.0)
 NEWTON_TOL = 1e-7
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, _nrt=False)
 def advance(b, step, ring, scratch, iscratch):
     """Advance ``ring.y`` of bearing ``b`` over the macro ``step`` (in place). Returns a status
     code.

@@ -18,7 +18,7 @@ from .state import (JAC_FRESH, N_STATE, P_DX, P_DY, P_ELASTIC, P_FIXED, P_G, P_J
                     P_MR, ST_NEWTON, WS_AGE, WS_JAC, linearization_work, output_work)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, _nrt=False)
 def outputs(b, step, y, res, scratch, ring_held=True):
     """Film results at the end of ``step`` into res.out_i / res.out_o, the ring-held journal
     force linearization (dFx/dx, dFx/dy, dFy/dx, dFy/dy, dFx/dvx, dFx/dvy, dFy/dvx, dFy/dvy)
@@ -90,7 +90,7 @@ def outputs(b, step, y, res, scratch, ring_held=True):
     return ST_OK
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, _nrt=False)
 def step_linearization(b, step, ring, res, scratch, iscratch, generic=False):
     """Linearization of the journal force over the next macro step H = step.big_h, with the
     ring's (and mount's) own dynamics in it (``linearization = "step"``, docs/bearing_model.md).
@@ -137,7 +137,7 @@ def step_linearization(b, step, ring, res, scratch, iscratch, generic=False):
     return _condense_step(na, big_h, active, w, res.lin, res.drift)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, _nrt=False)
 def _rigid_mount_derivatives(b, y, big_h, base_i, base_o, w):
     """A, F_z, F_u, H/2 B (into rhs[:, 1:5]) and f (f0) of a floating ring on a rigid mount
     from 10 single-film evaluations beyond the two at the state itself, ``base_i`` and
@@ -214,7 +214,7 @@ def _rigid_mount_derivatives(b, y, big_h, base_i, base_o, w):
     return ST_OK
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, _nrt=False)
 def _generic_derivatives(b, y, active, big_h, w):
     """A, F_z, F_u, H/2 B and f by forward differences of ``evaluate`` (any ring and mount)."""
     jm, hm, jp, work, res_i, res_o = w.jm, w.hm, w.jp, w.work, w.res_i, w.res_o
@@ -260,7 +260,7 @@ def _generic_derivatives(b, y, active, big_h, w):
     return ST_OK
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, _nrt=False)
 def _condense_step(na, big_h, active, w, lin, drift):
     """lin = F_u + F_z S H/2 B and drift = F_z S H f, S = (I - H/2 A)^-1 (step_linearization);
     ``w.rhs[:, 1:5]`` holds H/2 B on entry."""

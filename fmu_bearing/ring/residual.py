@@ -23,7 +23,7 @@ from .state import (N_STATE, P_DX, P_DY, P_ELASTIC, P_FIXED, P_G, P_INPUTS_AT, P
                     P_KY, P_MB, P_MR, ST_NEWTON)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, _nrt=False)
 def boundary_motion(p, step, tau, jm, hm):
     """Journal (x, y, vx, vy, omega) into jm and housing (x, y, vx, vy, ax, ay) into hm at
     ``tau`` into the macro ``step``.
@@ -69,7 +69,7 @@ def boundary_motion(p, step, tau, jm, hm):
     jm[4] = j0[4] + (j1[4] - j0[4]) * tau / big_h
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, _nrt=False)
 def _films(b, y, jm, hm, wx, wy, work, res_i, res_o):
     """Both films with the bore moving at housing velocity + (wx, wy) (the mount rate when
     elastic); returns (status, force of the films on the bore x, y)."""
@@ -99,7 +99,7 @@ def _films(b, y, jm, hm, wx, wy, work, res_i, res_o):
     return st, -res_o[R_FX], -res_o[R_FY]
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, _nrt=False)
 def evaluate(b, y, jm, hm, work, res_i, res_o, dy):
     """Right-hand side ``dy`` of bearing ``b`` and both film results at state ``y``, journal
     motion ``jm`` and housing motion ``hm``; returns a status.
@@ -173,7 +173,7 @@ def evaluate(b, y, jm, hm, work, res_i, res_o, dy):
     return ST_OK
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, _nrt=False)
 def rhs(b, step, tau, y, w, dy):
     """dy = f(y) at ``tau`` into the macro ``step`` (boundary_motion, then evaluate), with the
     work arrays jm, hm, work, res_i, res_o of the record ``w``; a massless mount's algebraic
@@ -187,7 +187,7 @@ def rhs(b, step, tau, y, w, dy):
     return st
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, _nrt=False)
 def jacobian(b, step, tau, y, f0, active, w, jac):
     """Forward-difference Jacobian of the active states, jac[r, c] = (f_r(y + d_c e_c) - f0_r)
     / d_c with d_c = 1e-7 scale_c (jac is len(active) square; work arrays ys, f1 and those of

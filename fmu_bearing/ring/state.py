@@ -10,6 +10,12 @@ The Python side hands the kernels a few flat arrays (cheap to pass); the kernels
 the records :data:`Bearing` (parameters, both films, state scales) and :data:`Step` (the
 macro step's journal and housing inputs), and carve every work array out of one ``scratch``
 vector by the layout at the end of this module, so that a step allocates nothing.
+
+The kernels that run inside a step (film_global, residual, integrate, linearization, the work
+views here) are compiled without numba's reference counting (``_nrt=False``): each array taken
+out of a record would otherwise cost an atomic increment and decrement, about a fifth of a
+step.  They allocate nothing and hand no array back to counted code; the counted entry points
+(kernels, unpack_*, table_work) own the arrays while they run.
 """
 from __future__ import annotations
 
@@ -166,10 +172,11 @@ def table_work(scratch, nf):
     return scratch[HEAD:HEAD + 3 * nf].reshape((nf, 3))
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, _nrt=False)
 def sdirk_work(scratch, iscratch, nf, na):
     """The views of integrate.advance (layout above)."""
     n = N_STATE
+    work = scratch[HEAD:HEAD + 3 * nf].reshape((nf, 3))
     o = HEAD + 3 * nf
     res_i = scratch[o:o + N_RES]
     o += N_RES
@@ -190,13 +197,14 @@ def sdirk_work(scratch, iscratch, nf, na):
     r = scratch[o:o + na]
     o += na
     mat = scratch[o:o + na * na].reshape((na, na))
-    return SdirkWork(scratch[0:5], scratch[5:HEAD], table_work(scratch, nf), res_i, res_o, f0,
-                     f1, k1, k2, yt, ys, r, mat, iscratch[0:na])
+    return SdirkWork(scratch[0:5], scratch[5:HEAD], work, res_i, res_o, f0, f1, k1, k2, yt, ys,
+                     r, mat, iscratch[0:na])
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, _nrt=False)
 def output_work(scratch, nf):
     """The views of linearization.outputs (layout above)."""
+    work = scratch[HEAD:HEAD + 3 * nf].reshape((nf, 3))
     o = HEAD + 3 * nf
     dy = scratch[o:o + N_STATE]
     o += N_STATE
@@ -205,13 +213,14 @@ def output_work(scratch, nf):
     fp = scratch[o:o + 2]
     o += 2
     fm = scratch[o:o + 2]
-    return OutputWork(scratch[0:5], scratch[5:HEAD], table_work(scratch, nf), dy, res, fp, fm)
+    return OutputWork(scratch[0:5], scratch[5:HEAD], work, dy, res, fp, fm)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, _nrt=False)
 def linearization_work(scratch, iscratch, nf, na):
     """The views of linearization.step_linearization (layout above) and the length they take
     of ``scratch``."""
+    work = scratch[HEAD:HEAD + 3 * nf].reshape((nf, 3))
     o = HEAD + 3 * nf
     res_i = scratch[o:o + N_RES]
     o += N_RES
@@ -237,5 +246,5 @@ def linearization_work(scratch, iscratch, nf, na):
     o += 5
     col = scratch[o:o + na]
     o += na
-    return LinearizationWork(scratch[0:5], scratch[5:HEAD], table_work(scratch, nf), res_i,
-                             res_o, f0, f1, yy, A, M, Fz, rhs, Fu, jp, col, iscratch[0:na]), o
+    return LinearizationWork(scratch[0:5], scratch[5:HEAD], work, res_i, res_o, f0, f1, yy, A, M,
+                             Fz, rhs, Fu, jp, col, iscratch[0:na]), o
