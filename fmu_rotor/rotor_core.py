@@ -165,12 +165,12 @@ class RotorCore:
         nst = len(self.station_names)
         self._bearing_work = (np.zeros((nst, 2)), np.zeros((nst, 2, 2)), np.zeros((nst, 2, 2)))
         self._out = np.zeros(4 * nst + 2 + self._Tprobe.shape[0])
-        # the step kernel's RotorMatrices, as the plain tuple it takes (newmark_step_packed)
-        self._rotor_matrices = tuple(RotorMatrices(self._M, self._K, self._G, self._P, self._me,
-                                                   self._beta, self._fg, self._st, self._Tprobe))
         self._cache_key = None
         self._cache = None
         self.reset()
+        # the step kernel's RotorMatrices, as the plain tuple it takes (newmark_step_packed)
+        self._rotor_matrices = tuple(RotorMatrices(self._M, self._K, self._G, self._P, self._me,
+                                                   self._beta, self._fg, self._st, self._Tprobe))
 
     # ------------------------------------------------------------------ state
     @property

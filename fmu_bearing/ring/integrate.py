@@ -35,11 +35,11 @@ def advance(b, step, ring, scratch, iscratch):
     code.
 
     ``ring.active`` are the integrated states.  ``ring.jac`` (n_active square) and ``ring.ws``
-    (WS_* layout, ring.state: [jacobian valid (JAC_FRESH: at this state, from step_linearization), sub-steps
-    since computed, Newton iterations, Jacobian evaluations, last contraction rate], the
-    counters for diagnostics) are the reusable Jacobian and its bookkeeping: a simplified
-    Newton iteration uses it until it converges slowly, then it is recomputed (it is part of the
-    state for exact restarts).  When the step starts with a Jacobian from its own start state, a
+    (WS_* layout, ring.state: Jacobian valid (JAC_FRESH: at this state, from
+    step_linearization), sub-steps since computed, Newton iterations, Jacobian evaluations,
+    last contraction rate; the counters for diagnostics) are the reusable Jacobian and its
+    bookkeeping: a simplified Newton iteration uses it until it converges slowly, then it is
+    recomputed (it is part of the state for exact restarts).  When the step starts with a Jacobian from its own start state, a
     stage counts as converged after its first iteration when theta / (1 - theta) times the
     update is below the tolerance, theta the last contraction rate (Hairer & Wanner IV.8, eq.
     8.12): about 5 instead of 8 iterations per 10 us macro step."""
