@@ -167,8 +167,9 @@ def validate_parameters(values: dict, b_over_d_range: tuple[float, float] | None
     for name in positive:
         if p[name] <= 0.0:
             raise ValueError(f"parameter {name} must be > 0, got {p[name]}")
+    # a fixed ring is carried by the mount (its mass adds to mount.m): never negative either
     for name in ("contact.d", "contact.mu", "mount.kx", "mount.ky", "mount.dx", "mount.dy",
-                 "mount.m"):
+                 "mount.m", "ring.m", "ring.J"):
         if p[name] < 0.0:
             raise ValueError(f"parameter {name} must be >= 0, got {p[name]}")
     for film in ("inner", "outer"):

@@ -46,7 +46,42 @@ class RotorMatrices:
         return self.M.shape[0]
 
 
+#: Largest dense problem the rotor model builds, in bytes (``FRB_COSIM_MAX_DENSE_GIB`` overrides,
+#: in GiB). The model and its solvers are dense: the modal analysis solves a generalized
+#: eigenproblem of order 2 * 4 * nodes, which takes about :data:`DENSE_EIG_WORDS` * (8 n)^2 words.
+DEFAULT_MAX_DENSE_GIB = 4.0
+DENSE_EIG_WORDS = 8
+
+
+def dense_problem_bytes(n_nodes: int) -> int:
+    """Memory of the largest dense array set the model needs for ``n_nodes`` shaft nodes: the
+    first-order eigenproblem (A, B, complex vectors, LAPACK workspace)."""
+    order = 2 * NDOF_NODE * int(n_nodes)
+    return DENSE_EIG_WORDS * 8 * order * order
+
+
+def check_dense_size(definition: RotorDefinition) -> None:
+    """Raise a one-line ValueError naming the rotor file if its model would exceed the dense
+    memory limit, before numpy is asked for the arrays."""
+    import os
+
+    try:
+        limit_gib = float(os.environ.get("FRB_COSIM_MAX_DENSE_GIB", DEFAULT_MAX_DENSE_GIB))
+    except ValueError:
+        limit_gib = DEFAULT_MAX_DENSE_GIB
+    n_nodes = definition.shaft.n_nodes
+    need = dense_problem_bytes(n_nodes)
+    limit = limit_gib * 2.0 ** 30
+    if need > limit:
+        n_max = int((limit / (DENSE_EIG_WORDS * 8)) ** 0.5 / (2 * NDOF_NODE))
+        raise ValueError(
+            f"{definition.source}: [shaft] has {n_nodes} nodes; the dense rotor model would need "
+            f"{need / 2.0 ** 30:.1f} GiB (limit {limit_gib:g} GiB, FRB_COSIM_MAX_DENSE_GIB): use at most "
+            f"about {n_max} nodes")
+
+
 def _free_free(definition: RotorDefinition):
+    check_dense_size(definition)
     sh = definition.shaft
     n = sh.n_nodes * NDOF_NODE
     M = np.zeros((n, n))

@@ -27,8 +27,9 @@ high-order modes, whose w_d can be small, at the end of the list).
      limit Omega -> 0+;
   2. at any speed, two consecutive modes whose eigenvalues agree within a
      relative 1e-6 (a degenerate pair: isotropic rotor without gyroscopic
-     split, or Omega = 0) are labelled "backward" (first) and "forward"
-     (second), since any combination of the two is an eigenvector.
+     split, or Omega = 0) are listed by rising w_d (their |lambda| order is
+     round-off) and labelled "backward" (first) and "forward" (second), since
+     any combination of the two is an eigenvector.
 
 All modes of this 4-DOF-per-node model are lateral.
 """
@@ -81,7 +82,32 @@ def _eig(model: ReducedModel, speed: float):
     keep = (lam.imag > 1e-9 * scale) & (np.abs(lam) > 1e-7 * scale)
     lam, vec = lam[keep], vec[:n, keep]
     order = np.argsort(np.abs(lam), kind="stable")
+    lam, vec = lam[order], vec[:, order]
+    order = degenerate_pairs_by_frequency(lam)
     return lam[order], vec[:, order]
+
+
+#: Two consecutive eigenvalues within this relative distance are one degenerate pair.
+DEGENERATE_RTOL = 1e-6
+
+
+def degenerate_pairs_by_frequency(lam: np.ndarray) -> np.ndarray:
+    """The permutation that puts each degenerate pair (consecutive eigenvalues, ordered by |lambda|,
+    that agree within :data:`DEGENERATE_RTOL`) in rising damped frequency Im(lambda).
+
+    Inside such a pair |lambda| and Im(lambda) differ only by round-off, whose sign depends on
+    the LAPACK build and the CPU (2351.2601144403716 then 2351.26011443737 Hz was seen): without
+    this, the listed frequencies were not always ascending."""
+    order = np.arange(lam.size)
+    k = 0
+    while k + 1 < lam.size:
+        if abs(lam[k] - lam[k + 1]) <= DEGENERATE_RTOL * abs(lam[k]):
+            if lam[k + 1].imag < lam[k].imag:
+                order[k], order[k + 1] = k + 1, k
+            k += 2
+        else:
+            k += 1
+    return order
 
 
 def _whirl_of(model: ReducedModel, vecs, speed: float):
@@ -118,7 +144,7 @@ def modal_analysis(definition_or_model, speed: float, n_modes: int | None = None
     whirl = list(whirl)
     k = 0
     while k + 1 < lam.size:
-        if abs(lam[k] - lam[k + 1]) <= 1e-6 * abs(lam[k]):
+        if abs(lam[k] - lam[k + 1]) <= DEGENERATE_RTOL * abs(lam[k]):
             whirl[k], whirl[k + 1] = "backward", "forward"
             k += 2
         else:

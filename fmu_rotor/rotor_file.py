@@ -273,7 +273,22 @@ def load_rotor_file(path) -> RotorDefinition:
     p = Path(os.fspath(path))
     if not p.is_file():
         raise ValueError(f"rotor file not found: {p}")
-    return load_rotor_text(p.read_text(encoding="utf-8"), source=str(p))
+    return load_rotor_text(read_utf8(p, "rotor file"), source=str(p))
+
+
+def read_utf8(path, what: str = "file") -> str:
+    """The text of ``path``; a file that is not UTF-8 or cannot be read is a one-line ValueError
+    naming it (a bare UnicodeDecodeError does not say which file)."""
+    p = Path(os.fspath(path))
+    try:
+        data = p.read_bytes()
+    except OSError as exc:
+        raise ValueError(f"{what} {p}: cannot be read: {exc.strerror or exc}") from None
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{what} {p}: not UTF-8 text (byte 0x{data[exc.start]:02x} at offset {exc.start}); "
+                         f"save it as UTF-8") from None
 
 
 def _build(doc: dict, source: str) -> RotorDefinition:

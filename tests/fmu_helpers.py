@@ -132,12 +132,15 @@ class Inst:
 
 CLEAN_PRELUDE = textwrap.dedent(r"""
     # Run with `python -I -S`: no cwd/PYTHONPATH/user site, and no site module, so no .pth file
-    # (pip install -e puts the repository on the path through one). The interpreter's
-    # site-packages directories are added as plain path entries, and a meta-path hook makes the
-    # project's packages unimportable even if they were installed there non-editable.
-    import sys, sysconfig
-    for key in ("purelib", "platlib"):
-        p = sysconfig.get_paths()[key]
+    # (pip install -e puts the repository on the path through one) and no sitecustomize. The
+    # site-packages directories of the interpreter that runs the tests -- those of its virtual
+    # environment if it runs in one; under -S, sysconfig would name the base interpreter's --
+    # come from run_clean (FRB_CLEAN_SITE_DIRS) and are added as plain path entries, and a
+    # meta-path hook makes the project's packages unimportable even if they were installed there
+    # non-editable.
+    import os, sys, sysconfig
+    _dirs = [d for d in os.environ.get("FRB_CLEAN_SITE_DIRS", "").split(os.pathsep) if d]
+    for p in _dirs or [sysconfig.get_paths()[k] for k in ("purelib", "platlib")]:
         if p not in sys.path:
             sys.path.append(p)
     BLOCKED = {"fmu_rotor", "fmu_bearing", "orchestrator"}
@@ -160,11 +163,28 @@ CLEAN_PRELUDE = textwrap.dedent(r"""
 """)
 
 
+def site_dirs() -> list:
+    """The site-packages directories of this interpreter (of its virtual environment when it runs
+    in one), without the user site."""
+    import site
+    import sysconfig
+
+    dirs = list(site.getsitepackages()) if hasattr(site, "getsitepackages") else []
+    for key in ("purelib", "platlib"):
+        p = sysconfig.get_paths()[key]
+        if p not in dirs:
+            dirs.append(p)
+    return [d for d in dirs if os.path.isdir(d)]
+
+
 def run_clean(script_text, args, tmp_path, cache, *, env_extra=None, timeout=240):
     """Run ``script_text`` (which should start with CLEAN_PRELUDE) in a clean interpreter in
-    ``tmp_path`` with ``FRB_COSIM_FMU_CACHE=cache``; returns the CompletedProcess."""
+    ``tmp_path`` with ``FRB_COSIM_FMU_CACHE=cache``; returns the CompletedProcess. The child sees
+    the site-packages of this interpreter (also in a virtual environment) and nothing of the
+    user's PYTHONPATH, user site or site customisations."""
     env = {k: v for k, v in os.environ.items() if not k.startswith("PYTHON")}
     env[CACHE_ENV] = str(cache)
+    env["FRB_CLEAN_SITE_DIRS"] = os.pathsep.join(site_dirs())
     env.update(env_extra or {})
     script = tmp_path / "clean_run.py"
     script.write_text(script_text)

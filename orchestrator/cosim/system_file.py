@@ -210,7 +210,9 @@ def load_system_file(path) -> SystemDefinition:
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"system file {path} not found")
-    return load_system_text(path.read_text(encoding="utf-8"), name=str(path), base_dir=path.resolve().parent,
+    from fmu_rotor.rotor_file import read_utf8
+
+    return load_system_text(read_utf8(path, "system file"), name=str(path), base_dir=path.resolve().parent,
                             _path=path.resolve())
 
 

@@ -213,7 +213,9 @@ def load_study_file(path) -> StudyDefinition:
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"study file {path} not found")
-    return load_study_text(path.read_text(encoding="utf-8"), name=str(path), base_dir=path.resolve().parent,
+    from fmu_rotor.rotor_file import read_utf8
+
+    return load_study_text(read_utf8(path, "study file"), name=str(path), base_dir=path.resolve().parent,
                            _path=path.resolve())
 
 
@@ -528,7 +530,9 @@ def _target(text: str, where: str, system: SystemDefinition) -> Target:
             raise ValueError(f"{what}: component {comp!r} does not set {param!r} in the system file, so there "
                              f"is no file to edit")
     try:
-        fdoc = tomllib.loads(Path(base).read_text(encoding="utf-8"))
+        from fmu_rotor.rotor_file import read_utf8
+
+        fdoc = tomllib.loads(read_utf8(base))
     except (OSError, tomllib.TOMLDecodeError) as exc:
         raise ValueError(f"{what}: cannot read {base} as TOML: {exc}") from None
     value = get_path(fdoc, path, f"{what} (in {base})")
