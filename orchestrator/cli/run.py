@@ -1,12 +1,14 @@
 """``frb-cosim run`` and ``frb-cosim export``: run a system file, export its results.
 
 ``frb-cosim run [SYSTEM_FILE] [--stop-time T] [--macro-step H] [--out DIR] [--reference]
-[--no-plots] [--fmu-dir DIR] [--no-progress]`` builds the built-in FMUs the system needs into a
+[--no-plots] [--fmu-dir DIR] [--no-progress] [--overwrite]`` builds the built-in FMUs the system needs into a
 content-keyed build cache (reused across runs; ``--fmu-dir``, else ``$FRB_COSIM_BUILD_CACHE``,
 else ``~/.cache/frb-cosim/fmus``), runs the co-simulation (or, with ``--reference``, the
 monolithic reference of orchestrator.reference.monolithic), writes ``OUT/results.h5`` and the standard
 plots, and prints a summary. Without SYSTEM_FILE it runs the default turbocharger run-up
-(orchestrator/data/default_turbocharger.toml). Exit code 0 completed, 1 failed, 130 interrupted.
+(orchestrator/data/default_turbocharger.toml). Exit code 0 completed, 1 failed, 130 interrupted,
+2 for bad input, also for an OUT that another run is using (its lock, OUT/.frb-cosim.lock) or
+that holds an earlier run's results (replace them with ``--overwrite``).
 
 ``frb-cosim export RESULTS_DIR [--csv FILE]`` writes the results as CSV (default
 RESULTS_DIR/results.csv).
@@ -36,6 +38,9 @@ def register(subparsers) -> None:
     p.add_argument("--no-plots", action="store_true", help="do not write the standard plots")
     p.add_argument("--fmu-dir", default=None, metavar="DIR", help="build cache for the built-in FMUs")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace the results of an earlier run in OUT (results.h5, analysis.json, "
+                        "results.csv, report.html, plots); without it such a directory is refused")
     p.set_defaults(func=cmd_run)
 
     e = subparsers.add_parser("export", help="export a results directory to CSV",
@@ -48,9 +53,21 @@ def register(subparsers) -> None:
 def cmd_run(args) -> int:
     from orchestrator.cosim.system_file import DEFAULT_SYSTEM_FILE, load_system_file
 
+    from orchestrator.cosim.results import prepare_output, release_output
+
     path = Path(args.system_file) if args.system_file else DEFAULT_SYSTEM_FILE
     definition = load_system_file(path)
     out = Path(args.out) if args.out else Path("results") / path.stem
+    # the lock of OUT before anything in it is created or truncated (a second run into it is
+    # refused, the first one's files are never touched), held until the plots are written
+    token = prepare_output(out, getattr(args, "overwrite", False))
+    try:
+        return _run(args, path, definition, out)
+    finally:
+        release_output(token)
+
+
+def _run(args, path, definition, out) -> int:
     t0 = time.perf_counter()
     if args.reference:
         try:

@@ -112,19 +112,71 @@ def builtin_fmu(key: str, cache_dir=None, **options) -> Path:
 
 # ------------------------------------------------------------------------------ FMU instance
 
+def _one_line(exc: BaseException) -> str:
+    text = " ".join(str(exc).split()) or type(exc).__name__
+    return text if len(text) <= 300 else text[:297] + "..."
+
+
+#: Largest total uncompressed size of an FMU archive that is extracted (``FRB_COSIM_MAX_FMU_BYTES``).
+MAX_FMU_BYTES = 4 * 2 ** 30
+
+
+def check_fmu_archive(path: Path, where: str) -> None:
+    """Refuse, with one line naming ``where``, an FMU file that is not a zip archive, has no
+    modelDescription.xml, or has a member whose name is absolute or leaves the extraction folder
+    (fmpy would say only "Illegal path"), or whose uncompressed size is absurd."""
+    import zipfile
+    from pathlib import PurePosixPath, PureWindowsPath
+
+    try:
+        with zipfile.ZipFile(path) as z:
+            infos = z.infolist()
+    except zipfile.BadZipFile:
+        raise ValueError(f"{where} is not an FMU: not a zip archive") from None
+    except OSError as exc:
+        raise ValueError(f"{where} cannot be read: {exc.strerror or exc}") from None
+    total = 0
+    names = set()
+    for info in infos:
+        name = info.filename
+        pp, wp = PurePosixPath(name), PureWindowsPath(name)
+        if pp.is_absolute() or wp.is_absolute() or wp.drive or name.startswith(("/", "\\")) \
+                or ".." in pp.parts or ".." in wp.parts:
+            raise ValueError(f"{where}: member {name!r} has an absolute name or leaves the archive; "
+                             f"refusing to extract it")
+        total += info.file_size
+        names.add(name)
+    limit = int(os.environ.get("FRB_COSIM_MAX_FMU_BYTES", MAX_FMU_BYTES))
+    if total > limit:
+        raise ValueError(f"{where}: unpacks to {total / 2 ** 30:.1f} GiB (limit {limit / 2 ** 30:.1f} GiB, "
+                         f"FRB_COSIM_MAX_FMU_BYTES)")
+    if "modelDescription.xml" not in names:
+        raise ValueError(f"{where} is not an FMU: the archive has no modelDescription.xml")
+
+
 class LoadedFmu:
     """An FMU file read and extracted once; instances share it."""
 
-    def __init__(self, path, extract_root=None):
+    def __init__(self, path, extract_root=None, component: str | None = None):
         self.path = Path(path)
+        where = (f"component {component!r}: " if component else "") + f"FMU {self.path}"
         if not self.path.is_file():
-            raise FileNotFoundError(f"FMU {self.path} not found")
-        self.md = read_model_description(str(self.path))
+            raise FileNotFoundError(f"{where} not found")
+        check_fmu_archive(self.path, where)
+        try:
+            self.md = read_model_description(str(self.path))
+        except Exception as exc:  # noqa: BLE001 - fmpy raises many kinds; one line naming the file
+            raise ValueError(f"{where}: modelDescription.xml cannot be read: {_one_line(exc)}") from None
         if self.md.fmiVersion != "2.0" or self.md.coSimulation is None:
-            raise ValueError(f"{self.path}: only FMI 2.0 co-simulation FMUs are supported "
+            raise ValueError(f"{where}: only FMI 2.0 co-simulation FMUs are supported "
                              f"(fmiVersion {self.md.fmiVersion}, co-simulation "
                              f"{'yes' if self.md.coSimulation else 'no'})")
-        self.unzipdir = extract(str(self.path), unzipdir=tempfile.mkdtemp(prefix="frb-fmu-", dir=extract_root))
+        unzipdir = tempfile.mkdtemp(prefix="frb-fmu-", dir=extract_root)
+        try:
+            self.unzipdir = extract(str(self.path), unzipdir=unzipdir)
+        except Exception as exc:  # noqa: BLE001
+            shutil.rmtree(unzipdir, ignore_errors=True)
+            raise ValueError(f"{where}: cannot be extracted: {_one_line(exc)}") from None
         self.variables = {v.name: v for v in self.md.modelVariables}
         self.model_identifier = self.md.coSimulation.modelIdentifier
         self.can_get_state = bool(self.md.coSimulation.canGetAndSetFMUstate)

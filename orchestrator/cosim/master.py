@@ -205,7 +205,7 @@ class _System:
             for name in self.order:
                 p = Path(paths[name]).resolve()
                 if p not in self.loaded:
-                    self.loaded[p] = LoadedFmu(p, extract_root)
+                    self.loaded[p] = LoadedFmu(p, extract_root, component=name)
                 self.inst[name] = FmuInstance(name, self.loaded[p])
         except BaseException:
             self.close()

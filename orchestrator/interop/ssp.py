@@ -698,6 +698,29 @@ def _system_file_names(names) -> dict:
     return out
 
 
+def _safe_file_part(name: str) -> str:
+    """``name`` as one harmless file name part: letters, digits, ``.``, ``-`` and ``_`` only, no
+    leading dot (an SSD's component name may be ``../../x`` or an absolute path)."""
+    part = re.sub(r"[^A-Za-z0-9._-]+", "_", name).lstrip(".") or "component"
+    return part[:100]
+
+
+def _fmu_destination(target: Path, component: str, file_name: str, data: bytes) -> Path:
+    """Where an FMU of the archive goes inside ``target``: its own file name, or, if a different
+    FMU of that name is there already, ``<component>_<name>`` (the component name sanitized),
+    numbered if needed. The result is always a file directly inside ``target``."""
+    base = _safe_file_part(file_name)
+    candidates = [base, f"{_safe_file_part(component)}_{base}"]
+    candidates += [f"{_safe_file_part(component)}_{k}_{base}" for k in range(2, 1000)]
+    for name in candidates:
+        dst = target / name
+        if dst.resolve().parent != target or dst.is_symlink():
+            continue
+        if not dst.exists() or (dst.is_file() and dst.read_bytes() == data):
+            return dst
+    raise ValueError(f"component {component!r}: no free file name for {file_name} in {target}")
+
+
 def import_ssp(path, out, *, fmu_dir=None) -> Path:
     """Write the system of an .ssp/.ssd as the system file ``out`` (TOML); returns ``out``.
 
@@ -718,14 +741,13 @@ def import_ssp(path, out, *, fmu_dir=None) -> Path:
     if ssp.archive:
         target = Path(fmu_dir) if fmu_dir is not None else out_dir / f"{out.stem}_fmus"
         target.mkdir(parents=True, exist_ok=True)
+        target_real = target.resolve()
         extracted = {}
         for c in ssp.components.values():
             rel = _relative(c.source, f"component {c.name!r}")
             if rel not in extracted:
-                dst = target / PurePosixPath(rel).name
                 data = src.read(rel, f"component {c.name!r}")
-                if dst.exists() and dst.read_bytes() != data:
-                    dst = target / f"{c.name}_{PurePosixPath(rel).name}"
+                dst = _fmu_destination(target_real, c.name, PurePosixPath(rel).name, data)
                 dst.write_bytes(data)
                 extracted[rel] = dst.resolve()
             fmu_paths[c.name] = extracted[rel]
