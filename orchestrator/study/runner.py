@@ -286,9 +286,54 @@ def make_client(scheduler: str | None = None, workers: int | None = None):
     n = workers if workers is not None else (os.cpu_count() or 1)
     if isinstance(n, bool) or not isinstance(n, int) or n < 1:
         raise ValueError(f"--workers must be an integer >= 1, got {workers!r}")
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
-                           silence_logs=40)
+    # The worker processes are started with SIGINT ignored (the disposition survives their exec,
+    # and then neither Python nor asyncio installs a handler): a Ctrl-C at the terminal reaches
+    # the whole process group, and only this process should act on it. Without this every
+    # worker printed a KeyboardInterrupt/CancelledError traceback while the study shut down.
+    with _sigint_ignored():
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
+                               silence_logs=40)
     return Client(cluster), cluster
+
+
+class _sigint_ignored:
+    """SIGINT ignored in this process for the ``with`` body (main thread only; else a no-op)."""
+
+    def __enter__(self):
+        import threading
+
+        self._old = None
+        if threading.current_thread() is threading.main_thread():
+            self._old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+        return self
+
+    def __exit__(self, *exc):
+        if self._old is not None:
+            signal.signal(signal.SIGINT, self._old)
+        return False
+
+
+def _close_quietly(client, cluster) -> None:
+    """Close the client and the local cluster without the log records and tracebacks that
+    distributed emits for the comms and tasks cut off by the shutdown (CommClosedError,
+    CancelledError)."""
+    import logging
+
+    loggers = [logging.getLogger(n) for n in ("distributed", "tornado", "asyncio")]
+    levels = [lg.level for lg in loggers]
+    for lg in loggers:
+        lg.setLevel(logging.CRITICAL + 1)
+    try:
+        for obj in (client, cluster):
+            if obj is None:
+                continue
+            try:
+                obj.close()
+            except Exception:  # noqa: BLE001 - shutting down: nothing left to report to
+                pass
+    finally:
+        for lg, lvl in zip(loggers, levels):
+            lg.setLevel(lvl)
 
 
 def run_study(study: StudyDefinition, out_dir, *, scheduler: str | None = None, workers: int | None = None,
@@ -308,6 +353,16 @@ def run_study(study: StudyDefinition, out_dir, *, scheduler: str | None = None, 
     fmu_dir = str(Path(fmu_dir).resolve()) if fmu_dir is not None else None
     paths = resolve_fmu_paths(study.system, fmu_dir)
     check_parameters(study, paths)
+    from orchestrator.cosim.results import lock_output
+
+    # one study process per output directory (a second one is refused before it writes anything)
+    with lock_output(out):
+        return _run_study_locked(study, out, design, ids, paths, fmu_dir, scheduler, workers, client, progress,
+                                 retry_failed, t0)
+
+
+def _run_study_locked(study, out, design, ids, paths, fmu_dir, scheduler, workers, client, progress,
+                      retry_failed, t0) -> StudyResult:
     meta = _prepare_out(study, out)
     runs = out / RUNS_DIR
     records = {}
@@ -335,13 +390,24 @@ def run_study(study: StudyDefinition, out_dir, *, scheduler: str | None = None, 
             if progress:
                 print(f"dask: {len(client.scheduler_info().get('workers', {}))} workers, dashboard "
                       f"{client.dashboard_link}", file=sys.stderr)
+        interrupted = False
         try:
             executed = _run_pending(client, specs, records, out, design, meta, n_skipped, progress)
+        except KeyboardInterrupt:
+            interrupted = True
+            raise
         finally:
-            if own:
-                client.close()
-                if cluster is not None:
-                    cluster.close()
+            with _sigint_ignored():  # a second Ctrl-C must not cut the shutdown (or the table) short
+                if own:
+                    _close_quietly(client, cluster)
+                if interrupted:
+                    # runs that finished while the loop was stopping have their run.json: the
+                    # table must say so now, not only at the next run of the study
+                    for rid in ids:
+                        rec = _read_record(runs / rid)
+                        if rec is not None and rid not in records:
+                            records[rid] = rec
+                    write_table(out, design, records, meta)
         table = write_table(out, design, records, meta)
     done = [records[r] for r in ids if r in records]
     return StudyResult(out, table, len(design), n_skipped, executed,
