@@ -701,7 +701,7 @@ def _system_file_names(names) -> dict:
 def _safe_file_part(name: str) -> str:
     """``name`` as one harmless file name part: letters, digits, ``.``, ``-`` and ``_`` only, no
     leading dot (an SSD's component name may be ``../../x`` or an absolute path)."""
-    part = re.sub(r"[^A-Za-z0-9._-]+", "_", name).lstrip(".") or "component"
+    part = re.sub(r"\.{2,}", "_", re.sub(r"[^A-Za-z0-9._-]+", "_", name)).lstrip(".") or "component"
     return part[:100]
 
 
