@@ -600,7 +600,9 @@ class FmuSlaveBase(Fmi2Slave):
       and by name through :meth:`value`);
     * ``fmu_step(t, h)`` -- advance one communication step; write outputs into ``self.values``;
     * ``fmu_get_hidden_state()`` / ``fmu_set_hidden_state(state)`` -- everything not in
-      ``self.values`` (the core's state vectors, counters ...), picklable and exact.
+      ``self.values`` (the core's state vectors, counters ...), exact, and made of what
+      :func:`encode_state` can write (None, bool, int, float, complex, str, bytes, numpy arrays
+      and scalars of plain numeric dtypes, and lists, tuples and dicts of them).
 
     Any exception raised in a hook is caught, logged with ``Fmi2Status.error`` and latched:
     every later ``do_step`` returns False (fmi2Discard in pythonfmu 0.7.0) and logs again.

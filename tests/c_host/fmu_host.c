@@ -18,7 +18,8 @@
  * every call that does not return fmi2OK, "out <k> <t> <values...>" (%.17g) after initialization
  * (k = 0) and after each step. A step that does not return fmi2OK ends the script: the instance
  * is still terminated and freed. Exit code 0 if every call returned fmi2OK (or fmi2Warning),
- * 3 if an FMU call failed, 2 for a usage or loading error.
+ * 3 if an FMU call failed, 2 for a usage or loading error. Environment: FMU_HOST_FREE=null calls
+ * fmi2FreeInstance(NULL) after the free, FMU_HOST_FREE=twice frees the instance a second time.
  */
 #include <dlfcn.h>
 #include <math.h>
@@ -205,6 +206,18 @@ int main(int argc, char **argv) {
     fclose(script);
     check("fmi2Terminate", terminate(c));
     free_instance(c);
+    /* FMU_HOST_FREE=null: then fmi2FreeInstance(NULL), the host-side guard against freeing twice
+     * (harmless); FMU_HOST_FREE=twice: fmi2FreeInstance(c) again, the undefined call that some
+     * hosts make on error paths (docs/third_party_hosts.md: PythonFMU 0.7.0 aborts on it) */
+    const char *again = getenv("FMU_HOST_FREE");
+    if (again && !strcmp(again, "null")) {
+        free_instance(NULL);
+        printf("freed NULL\n");
+    } else if (again && !strcmp(again, "twice")) {
+        fflush(stdout);
+        free_instance(c);
+        printf("freed twice\n");
+    }
     printf("done %ld steps\n", k);
     fflush(stdout);
     /* Not dlclose'd: unloading the FMU's libpython-using binary at exit is not safe with

@@ -176,3 +176,18 @@ def test_invalid_parameter_is_reported_by_name(host, fmu, tmp_path, tmp_path_fac
 def test_without_the_libpython_preload_the_binary_does_not_load(host, fmu, tmp_path, tmp_path_factory):
     p, rows, logs, status = _run(host, fmu, _script(fmu[1], tmp_path, []), _env(tmp_path_factory, preload=False))
     assert p.returncode == 2 and "cannot load" in p.stderr and "Py" in p.stderr, p.stderr
+
+
+def test_freeing_null_after_the_free_is_harmless_and_a_second_free_is_the_documented_abort(
+        host, fmu, tmp_path, tmp_path_factory):
+    """docs/third_party_hosts.md, "Free an instance once": fmi2FreeInstance(NULL) is a no-op, so a
+    host that clears its pointer after freeing is safe; freeing the same instance twice is a
+    double delete in PythonFMU 0.7.0's wrapper that no byte patch of the binary can make harmless
+    (it would have to remember freed pointers), and it kills the host. If this second check ever
+    fails, PythonFMU changed: update the documentation."""
+    script = _script(fmu[1], tmp_path, [orbit(0)])
+    env = _env(tmp_path_factory)
+    p, rows, logs, status = _run(host, fmu, script, dict(env, FMU_HOST_FREE="null"))
+    assert p.returncode == 0 and "freed NULL" in p.stdout and "done 1 steps" in p.stdout, p.stdout + p.stderr
+    p, rows, logs, status = _run(host, fmu, script, dict(env, FMU_HOST_FREE="twice"))
+    assert p.returncode < 0 and "freed twice" not in p.stdout, (p.returncode, p.stdout[-500:], p.stderr[-500:])
