@@ -139,7 +139,9 @@ class FlexibleRotorSlave:
     def fmu_get_hidden_state(self):
         if self.core is None:
             return {"key": None, "core": None, "h_prev": None}
-        return {"key": self._core_key, "core": self.core.get_state(), "h_prev": self._h_prev}
+        # the core's snapshot as plain data (a dict of arrays and numbers): the FMU state's bytes
+        # are a data format that holds no Python objects of this package
+        return {"key": self._core_key, "core": self.core.get_state().data, "h_prev": self._h_prev}
 
     def fmu_set_hidden_state(self, state):
         key = state["key"]
@@ -149,4 +151,7 @@ class FlexibleRotorSlave:
             return
         if self.core is None or self._core_key != key:
             self._build_core(key)
-        self.core.set_state(state["core"])
+        core_state = state["core"]
+        if isinstance(core_state, dict):
+            core_state = rotor_core_mod.RotorState(core_state)
+        self.core.set_state(core_state)

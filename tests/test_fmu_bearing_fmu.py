@@ -267,12 +267,12 @@ def test_numba_kernels_are_compiled_once_and_found_again(clean_runs):
     assert first["package"] == second["package"]
     assert sum(first["misses"].values()) >= 5, first["misses"]  # the first process compiled ...
     assert second["misses"] == {k: 0 for k in second["misses"]}, second["misses"]  # ... the next did not
-    assert second["hits"]["ring_dynamics.step_kernel"] >= 1
+    assert second["hits"]["dynamics.step_kernel"] >= 1
     assert second["rows"] == first["rows"]
     (pkg_dir,) = cache.iterdir()
     assert pkg_dir.name == first["package"]
     index = list(pkg_dir.rglob("*.nbi"))
-    assert any("ring_dynamics.step_kernel" in p.name for p in index), index
+    assert any("dynamics.step_kernel" in p.name for p in index), index
     assert len(index) >= 5
 
 

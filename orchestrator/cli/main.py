@@ -52,6 +52,10 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"frb-cosim {args.command}: interrupted", file=sys.stderr)
         return 130
+    except OSError as exc:  # a file that cannot be read or written: one line, never a traceback
+        where = f"{exc.filename}: " if getattr(exc, "filename", None) and str(exc.filename) not in str(exc) else ""
+        print(f"frb-cosim {args.command}: error: {where}{' '.join(str(exc).split())}", file=sys.stderr)
+        return 2
 
 
 def console_main() -> None:

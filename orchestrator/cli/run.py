@@ -109,6 +109,9 @@ def cmd_export(args) -> int:
 
     src = results_path(args.results_dir)
     dst = Path(args.csv) if args.csv else src.parent / "results.csv"
-    export_csv(src, dst)
+    try:
+        export_csv(src, dst)
+    except OSError as exc:
+        raise ValueError(f"{src}: cannot be exported: {' '.join(str(exc).split())}") from None
     print(dst)
     return 0

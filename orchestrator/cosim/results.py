@@ -215,6 +215,13 @@ class ResultWriter:
         try:
             self._open(channels, metadata, system_text, chunk_rows, flush_seconds)
         except BaseException:
+            f = getattr(self, "_f", None)
+            if f is not None:
+                try:
+                    f.close()
+                except Exception:  # noqa: BLE001 - the original error matters
+                    pass
+            self.closed = True
             release_output(self._lock)
             self._lock = None
             raise
@@ -342,8 +349,8 @@ class ResultWriter:
 # ------------------------------------------------------------------------------------- reading
 
 def _h5_open(path: Path):
-    """``path`` opened for reading; one-line errors (another program holding it, a damaged or
-    foreign file) that name it."""
+    """``path`` opened for reading; a file another program holds is a one-line error naming it
+    (other OSErrors stay as they are: the callers name the file)."""
     import h5py
 
     try:
@@ -351,8 +358,6 @@ def _h5_open(path: Path):
     except BlockingIOError:
         raise OutputBusyError(f"{path} is open for writing in another process; wait until it has "
                               f"finished") from None
-    except OSError as exc:
-        raise ValueError(f"{path} is not a readable results file: {' '.join(str(exc).split())[:200]}") from None
 
 def load_results(path_or_dir) -> np.ndarray:
     """The results as a numpy structured array: field 'time', then one field per channel

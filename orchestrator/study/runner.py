@@ -86,7 +86,7 @@ def execute_run(spec: dict) -> dict:
     run_dir = Path(spec["run_dir"])
     run_dir.mkdir(parents=True, exist_ok=True)
     (run_dir / SPEC).write_text(json.dumps(spec, indent=1), encoding="utf-8")
-    for stale in (CHILD_RECORD, RUN_RECORD):
+    for stale in (CHILD_RECORD, RUN_RECORD, "analysis.json"):  # a retried run leaves no stale analysis
         (run_dir / stale).unlink(missing_ok=True)
     env = dict(os.environ)
     env.update(_SINGLE_THREAD_ENV)
