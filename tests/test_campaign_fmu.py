@@ -24,7 +24,7 @@ INPUTS = ("journal.x", "journal.y", "journal.vx", "journal.vy", "journal.omega")
 
 
 @pytest.fixture(scope="module")
-def bearing(tmp_path_factory, fmu_cache_env):
+def bearing(tmp_path_factory, fmu_cache_env):  # noqa: F811 - the fixture imported above
     out = tmp_path_factory.getbasetemp() / "bearing_fmu"  # shared with the other bearing FMU tests
     path = out / "FloatingRingBearing.fmu"
     if not path.is_file():

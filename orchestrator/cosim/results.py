@@ -362,8 +362,6 @@ def _h5_open(path: Path):
 def load_results(path_or_dir) -> np.ndarray:
     """The results as a numpy structured array: field 'time', then one field per channel
     (``<component>.<variable>``) in recorded order; fmpy.util.plot_result accepts it."""
-    import h5py
-
     p = results_path(path_or_dir)
     with lock_output(p.parent, shared=True), _h5_open(p) as f:
         names = json.loads(f.attrs["channel_order"])
@@ -377,8 +375,6 @@ def load_results(path_or_dir) -> np.ndarray:
 
 def read_info(path_or_dir) -> dict:
     """Status, message, metadata, units and system file text of a results file."""
-    import h5py
-
     p = results_path(path_or_dir)
     with lock_output(p.parent, shared=True), _h5_open(p) as f:
         names = json.loads(f.attrs["channel_order"])
@@ -398,8 +394,6 @@ def read_info(path_or_dir) -> dict:
 def export_csv(path_or_dir, csv_path, block_rows: int = 65536) -> Path:
     """Write the results as CSV, one header row (time, <channel>, ...; units as in results.h5:
     time in s, each channel in its FMU unit), written block by block; fmpy.util.read_csv reads it."""
-    import h5py
-
     csv_path = Path(csv_path)
     csv_path.parent.mkdir(parents=True, exist_ok=True)
     p = results_path(path_or_dir)

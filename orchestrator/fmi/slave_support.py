@@ -889,7 +889,7 @@ class FmuSlaveBase(Fmi2Slave):
     def set_string(self, vrs, values):
         self._set_many("String", vrs, values)
 
-    # --- FMU state: everything (in memory a deep copy; as bytes, encode_state) ------------------------------------------------------
+    # --- FMU state: everything (in memory a deep copy; as bytes, encode_state) ------------------
     def _get_fmu_state(self):
         try:
             return {

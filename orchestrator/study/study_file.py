@@ -37,6 +37,7 @@ from orchestrator.analysis.options import SUB_KINDS as RANGE_KINDS  # Sub1, Sub2
 from orchestrator.cosim.system_file import (DEFAULT_SYSTEM_FILE, SystemDefinition, _check_keys,
                                             load_system_file, parse_toml)
 from orchestrator.cosim.toml_writer import dump_toml
+from fmu_rotor.rotor_file import read_utf8
 from orchestrator.study.doc_paths import format_path, get_path, parse_path, set_path
 from orchestrator.study.sampling import sample
 
@@ -213,8 +214,6 @@ def load_study_file(path) -> StudyDefinition:
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"study file {path} not found")
-    from fmu_rotor.rotor_file import read_utf8
-
     return load_study_text(read_utf8(path, "study file"), name=str(path), base_dir=path.resolve().parent,
                            _path=path.resolve())
 
@@ -530,8 +529,6 @@ def _target(text: str, where: str, system: SystemDefinition) -> Target:
             raise ValueError(f"{what}: component {comp!r} does not set {param!r} in the system file, so there "
                              f"is no file to edit")
     try:
-        from fmu_rotor.rotor_file import read_utf8
-
         fdoc = tomllib.loads(read_utf8(base))
     except (OSError, tomllib.TOMLDecodeError) as exc:
         raise ValueError(f"{what}: cannot read {base} as TOML: {exc}") from None
@@ -562,7 +559,7 @@ def apply_values(study: StudyDefinition, values: dict, run_dir) -> tuple[SystemD
             key = (t.component, t.parameter)
             if key not in edits:
                 edits[key] = {"base": t.base_file,
-                              "doc": tomllib.loads(Path(t.base_file).read_text(encoding="utf-8"))}
+                              "doc": tomllib.loads(read_utf8(t.base_file))}
             set_path(edits[key]["doc"], t.file_path, v)
         else:
             comps[t.component].parameters[t.parameter] = v
