@@ -122,10 +122,12 @@ OUTPUTS = (
     Spec("journal.dFx_dy", "Real", "N/m", 0.0, "linearization d(journal.Fx)/d(journal.y) (see parameter linearization)"),
     Spec("journal.dFy_dx", "Real", "N/m", 0.0, "linearization d(journal.Fy)/d(journal.x) (see parameter linearization)"),
     Spec("journal.dFy_dy", "Real", "N/m", 0.0, "linearization d(journal.Fy)/d(journal.y) (see parameter linearization)"),
-    Spec("journal.dFx_dvx", "Real", "N.s/m", _SQUEEZE_AT_REST, "linearization d(journal.Fx)/d(journal.vx) (see parameter linearization)"),
+    Spec("journal.dFx_dvx", "Real", "N.s/m", _SQUEEZE_AT_REST,
+         "linearization d(journal.Fx)/d(journal.vx) (see parameter linearization)"),
     Spec("journal.dFx_dvy", "Real", "N.s/m", 0.0, "linearization d(journal.Fx)/d(journal.vy) (see parameter linearization)"),
     Spec("journal.dFy_dvx", "Real", "N.s/m", 0.0, "linearization d(journal.Fy)/d(journal.vx) (see parameter linearization)"),
-    Spec("journal.dFy_dvy", "Real", "N.s/m", _SQUEEZE_AT_REST, "linearization d(journal.Fy)/d(journal.vy) (see parameter linearization)"),
+    Spec("journal.dFy_dvy", "Real", "N.s/m", _SQUEEZE_AT_REST,
+         "linearization d(journal.Fy)/d(journal.vy) (see parameter linearization)"),
     Spec("journal.Fx_drift", "Real", "N", 0.0, "change of journal.Fx over the next macro step at fixed "
          "journal motion, from the ring's and mount's own motion (linearization = step; else 0), "
          "plus the last step's residual (drift_residual)"),

@@ -146,7 +146,8 @@ sub-steps per 10 us step; 0 = one step per doStep).</p>
 <li>The shaft speed is imposed (run-up profile or <code>omega_in</code>); the rotor does not react on it.</li>
 <li>Wheels are rigid disks; unbalances are point unbalances at nodes (magnitude in g mm, phase in deg).</li>
 <li>Damping is structural (Rayleigh or modal) as given in the rotor file; all film damping comes from the bearing inputs.</li>
-<li>Within a step the bearing force is linear in the journal motion (its linearization at the step start) and, through the drift inputs, in time.</li>
+<li>Within a step the bearing force is linear in the journal motion (its linearization at the step start)
+and, through the drift inputs, in time.</li>
 <li>Axes: x, y lateral, rotation about +z from x toward y; gravity as given in the rotor file.</li>
 </ul>
 <h3>Bearing coupling</h3>

@@ -12,6 +12,8 @@ import sys
 
 import pytest
 
+from fmu_helpers import fmu_cache_env  # noqa: F401 - the FMU core cache fixture, for every test module
+
 _STATUS = {}
 
 

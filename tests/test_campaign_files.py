@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import io
 import json
-import textwrap
 import zipfile
 from pathlib import Path
 
@@ -297,4 +296,3 @@ def test_slave_support_imports_no_pickle_for_bytes():
     for fn in (s.FmuSlaveBase._fmu_state_from_bytes, s.FmuSlaveBase._fmu_state_to_bytes, s.decode_state,
                s.encode_state):
         assert "pickle" not in inspect.getsource(fn).replace("unpickles", "")
-    assert textwrap  # noqa: the module keeps its imports minimal

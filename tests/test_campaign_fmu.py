@@ -14,7 +14,7 @@ import pytest
 
 fmpy = pytest.importorskip("fmpy")
 
-from fmu_helpers import Inst, fmu_cache_env  # noqa: E402,F401
+from fmu_helpers import Inst  # noqa: E402
 
 from orchestrator.fmi import build_registered  # noqa: E402
 
@@ -24,7 +24,7 @@ INPUTS = ("journal.x", "journal.y", "journal.vx", "journal.vy", "journal.omega")
 
 
 @pytest.fixture(scope="module")
-def bearing(tmp_path_factory, fmu_cache_env):  # noqa: F811 - the fixture imported above
+def bearing(tmp_path_factory, fmu_cache_env):
     out = tmp_path_factory.getbasetemp() / "bearing_fmu"  # shared with the other bearing FMU tests
     path = out / "FloatingRingBearing.fmu"
     if not path.is_file():

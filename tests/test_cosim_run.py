@@ -8,7 +8,6 @@ for a few ms of simulated time.
 from __future__ import annotations
 
 import dataclasses
-import json
 import os
 import signal
 import subprocess

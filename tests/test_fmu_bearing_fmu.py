@@ -27,7 +27,7 @@ fmpy = pytest.importorskip("fmpy")
 from hypothesis import example, HealthCheck, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
-from fmu_helpers import CLEAN_PRELUDE, Inst, fmu_cache_env, run_clean  # noqa: E402,F401
+from fmu_helpers import CLEAN_PRELUDE, Inst, run_clean  # noqa: E402
 
 from fmu_bearing import fmu_interface  # noqa: E402
 from orchestrator.fmi.slave_support import as_variables  # noqa: E402

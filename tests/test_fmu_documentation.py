@@ -38,7 +38,7 @@ import pytest
 
 fmpy = pytest.importorskip("fmpy")
 
-from fmu_helpers import Inst, fmu_cache_env  # noqa: E402,F401
+from fmu_helpers import Inst  # noqa: E402
 
 from orchestrator.fmi import build_registered  # noqa: E402
 

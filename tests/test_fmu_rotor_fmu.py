@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 fmpy = pytest.importorskip("fmpy")
-from fmu_helpers import CLEAN_PRELUDE, Inst as _Inst, fmu_cache_env, run_clean  # noqa: E402,F401
+from fmu_helpers import CLEAN_PRELUDE, Inst as _Inst, run_clean  # noqa: E402
 
 from fmu_rotor import fmu_interface  # noqa: E402
 from orchestrator.fmi.slave_support import as_variables  # noqa: E402

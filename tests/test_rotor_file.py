@@ -1,5 +1,4 @@
 """Rotor definition file: the shipped files load, bad input gives a ValueError naming the field."""
-import math
 from pathlib import Path
 
 import numpy as np

@@ -12,8 +12,8 @@ A system file is TOML (documented in docs/system_file.md). :func:`load_system_fi
   structure's ``<component>.x/y/vx/vy`` and gives it its ``housing.Fx/Fy`` as
   ``<component>.Fx/Fy``.
 
-The port names come from :mod:`orchestrator.fmi.ports`. This module knows only names; whether a variable exists, and its type and unit, is checked
-against the FMU's modelDescription when the master loads the FMUs.
+The port names come from :mod:`orchestrator.fmi.ports`. This module knows only names; whether a
+variable exists, and its type and unit, is checked against the FMU's modelDescription when the master loads the FMUs.
 """
 from __future__ import annotations
 

@@ -268,7 +268,8 @@ with the packages of <code>resources/requirements.txt</code> (numpy, scipy, numb
 into the Python it is run with. A non-Python host (C, Simulink, Dymola, GT-SUITE, libcosim's command line) must make
 libpython available to the FMU's binary, which is not linked against it: on Linux
 <code>LD_PRELOAD=/path/to/libpython3.x.so.1.0</code> (from <code>sysconfig</code>: LIBDIR/INSTSONAME), on
-Windows the folder of <code>python3x.dll</code> on <code>PATH</code> (not tested by this project); set <code>PYTHONHOME</code> to that Python's prefix
+Windows the folder of <code>python3x.dll</code> on <code>PATH</code> (not tested by this project); set
+<code>PYTHONHOME</code> to that Python's prefix
 (<code>sys.base_prefix</code>) when the host executable is not inside the Python installation, and
 <code>PYTHONPATH</code> to the site-packages holding the packages (a virtual environment's
 site-packages in particular).</li>
