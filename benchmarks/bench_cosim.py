@@ -1,4 +1,4 @@
-"""Benchmark of the co-simulation master: the 10 s run-up of seed 002 App. C.2.1.
+"""Benchmark of the co-simulation master: the 10 s run-up of [Schweizer] App. C.2.1.
 
 Laval rotor in two floating ring bearings (examples/laval_rotor_frb.toml), 0 -> 4000 Hz in 10 s,
 Gauss-Seidel at a 10 us macro step: 1 000 000 macro steps of three FMUs. Prints the wall time

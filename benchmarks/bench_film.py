@@ -1,4 +1,4 @@
-"""Film physics benchmark: prints the figures of issue 2's performance targets.
+"""Film physics benchmark: prints the figures of the film's performance targets.
 
     python benchmarks/bench_film.py            # direct solve, table evaluation, build estimate
     python benchmarks/bench_film.py --full-build   # also times a complete table build (2 cores)

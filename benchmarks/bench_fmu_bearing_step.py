@@ -14,7 +14,7 @@ shaft speed) at 16000 rad/s after a settling run. For comparison, in the same ru
 
     python benchmarks/bench_fmu_bearing_step.py [--steps N] [--fmu PATH] [--no-trivial]
 
-Prints medians in microseconds per macro step and the shares. Target (issue 3): <= 40 us.
+Prints medians in microseconds per macro step and the shares. Target: <= 40 us.
 Timings are noisy on a shared machine: compare the numbers of one run.
 """
 from __future__ import annotations

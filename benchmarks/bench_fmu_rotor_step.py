@@ -7,7 +7,7 @@ times the bare pythonfmu round trip of a trivial FMU (4 inputs, 4 outputs, y = u
 
     python benchmarks/bench_fmu_rotor_step.py [--steps N] [--fmu PATH]
 
-Prints the median microseconds per macro step. Target (issue 4): <= 40 us.
+Prints the median microseconds per macro step. Target: <= 40 us.
 """
 from __future__ import annotations
 

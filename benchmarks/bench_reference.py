@@ -1,7 +1,7 @@
-"""Issue 5 performance comparison: hand-written monolithic baseline, our monolithic reference and
+"""Performance comparison: hand-written monolithic baseline, our monolithic reference and
 the co-simulation on the same system, measured in one run (figures, not timed tests).
 
-System: seed 002 App. C.2.1 Laval (Jeffcott) rotor in two full-floating ring bearings,
+System: [Schweizer] App. C.2.1 Laval (Jeffcott) rotor in two full-floating ring bearings,
 examples/laval_rotor_frb.toml with ``film_model = "short"`` and a run-up 0 -> 2000 Hz in 10 s,
 from rest, output every 50 us (the example's default channels).
 

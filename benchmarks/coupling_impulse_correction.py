@@ -1,4 +1,4 @@
-"""Experiment (issue 5): an impulse correction of the Gauss-Seidel coupling, on the cores.
+"""Experiment: an impulse correction of the Gauss-Seidel coupling, on the cores.
 
 The rotor steps first with the bearing force predicted as F + drift + dF/du du (the step
 linearization); the bearing then steps on the journal's actual motion and gives F_new. The

@@ -1,8 +1,8 @@
-"""Hand-written monolithic baseline (issue 5): Jeffcott rotor in two full-floating ring bearings
+"""Hand-written monolithic baseline: Jeffcott rotor in two full-floating ring bearings
 with short-bearing films, one ODE, numba right-hand side, scipy LSODA.  Independent of the
 project's cores (it imports nothing from them), with the same physics:
 
-Rotor (seed 002 App. C.2.1 Laval rotor; massless shaft, pinned journals, each half of the shaft
+Rotor ([Schweizer] App. C.2.1 Laval rotor; massless shaft, pinned journals, each half of the shaft
 k_h = c_shaft / 2):
 
     m_d a_d = -k_h (2 x_d - x_j1 - x_j2) + m e (W^2 cos phi + A sin phi, W^2 sin phi - A cos phi)
@@ -37,7 +37,7 @@ import numba as nb
 import numpy as np
 from scipy.integrate import solve_ivp
 
-# seed 002 App. C.2.1 (ring estimated as in examples/laval_rotor_frb.toml)
+# [Schweizer] App. C.2.1 (ring estimated as in examples/laval_rotor_frb.toml)
 PARAMS = dict(
     m_disk=0.1, m_journal=0.005, c_shaft=3.0e6, me=0.2e-6,
     D_i=6.0e-3, B_i=3.6e-3, C_i=11.4e-6, eta_i=0.010,

@@ -3,7 +3,7 @@
 Every name, type, unit, default and description of the bearing lives in :data:`PARAMETERS`,
 :data:`INPUTS` and :data:`OUTPUTS`; the physics core reads them and the FMU interface
 (fmu_interface.py) turns them into FMI variables.  Defaults: the turbine-side bearing of
-seed 003 Table 1, with the radial clearances from its diameters (inner (6.016 - 6.000)/2 mm,
+[Bin] Table 1, with the radial clearances from its diameters (inner (6.016 - 6.000)/2 mm,
 outer (9.600 - 9.540)/2 mm) and the polar inertia of a ring of that mass between its bore
 and outer diameter. The start value of an output is its value after initialization with the
 default parameters and zero inputs (journal centred and at rest).

@@ -42,7 +42,7 @@ pressure (Poiseuille) part, and satisfy the film's moment balance.</p>
 <p>The ring translates under both film forces (and gravity along -y) and spins under the inner film's
 friction torque, held back by the outer film's. <code>ring.fixed</code> fixes it to the bore: a plain
 journal bearing. <code>mount.elastic</code> puts a spring, a damper and optionally a mass between the
-bore and the housing (seed 002: 1e7 to 3.5e8 N/m, 200 N s/m); the housing inputs are then the motion of
+bore and the housing ([Schweizer]: 1e7 to 3.5e8 N/m, 200 N s/m); the housing inputs are then the motion of
 the structure holding the bearing and <code>housing.Fx/Fy</code> the force the mount transmits.</p>
 <h3>Assumptions</h3>
 <ul>
@@ -123,7 +123,7 @@ first, set <code>inputs_at = "step_end"</code>.</p>
 <p>They are the outputs after initialization with the default parameters and zero inputs (journal
 centred and at rest): zero forces, <code>h_min = C</code>, and the squeeze damping of the centred inner
 film on the diagonal of <code>journal.dF.._dv..</code>.</p>
-<p>Defaults: the bearing of Bin et al. (seed 003, Table 1): inner film 6.000 mm x 3.6 mm, clearance 8 um,
+<p>Defaults: the bearing of Bin et al. ([Bin], Table 1): inner film 6.000 mm x 3.6 mm, clearance 8 um,
 7.953 mPa s; outer film 9.540 mm x 6.15 mm, clearance 30 um, 9.352 mPa s; ring 2.16 g.</p>
 """
 

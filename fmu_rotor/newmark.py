@@ -180,7 +180,7 @@ def _newmark_core(q, v, F0, dFdv, rotor, factors, Mk, h, phi0, w0, phi1, w1, alp
             for j in range(n):
                 s += c4h * M[i, j] * v[j] - 2.0 * K[i, j] * q[j]
         r[i] = s + 2.0 * fg[i]
-    # unbalance forces at both ends of the step (seed 003 eq. 7-8)
+    # unbalance forces at both ends of the step ([Bin] eq. 7-8)
     nu = me.shape[0]
     for u in range(nu):
         a0 = phi0 + beta[u]

@@ -1,4 +1,4 @@
-"""Unbalance forces with angular acceleration (seed 003, eq. 7-8).
+"""Unbalance forces with angular acceleration ([Bin], eq. 7-8).
 
 A point unbalance m e [kg m] at angle phi + beta in the rotating shaft (phi
 measured from +x toward +y, rotation about +z) sits at
@@ -8,7 +8,7 @@ r = e (cos(phi+beta), sin(phi+beta)).  Its inertia reaction on the shaft is
     F_x = m e (phidot^2 cos(phi+beta) + phiddot sin(phi+beta))
     F_y = m e (phidot^2 sin(phi+beta) - phiddot cos(phi+beta))
 
-exactly the signs of seed 003 eq. (7)-(8) (there with beta = 0).  The file
+exactly the signs of [Bin] eq. (7)-(8) (there with beta = 0).  The file
 gives m e in g mm: 1 g mm = 1e-6 kg m.  The whirl of the shaft centre itself is
 neglected in r'' (e is much smaller than the orbit scale of the shaft inertia).
 """

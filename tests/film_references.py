@@ -6,7 +6,7 @@
   ambient pressure at its edges tends to it as B/D grows (error ~ D/B).
 * :func:`reference_lcp_forces` -- a second finite-difference discretization of the
   *unsplit* Reynolds equation (uniform grid over the full width, right-hand side
-  ``6 omega_eff dH/dphi + 12 eps_dot cos(phi)`` as written in seed 000), solved with a
+  ``6 omega_eff dH/dphi + 12 eps_dot cos(phi)`` as written in [RotorNoise]), solved with a
   primal-dual active-set method and sparse LU instead of projected SOR.
 """
 from __future__ import annotations

@@ -1,11 +1,11 @@
 """``frb-cosim analyze`` / ``frb-cosim report`` end to end on one short real co-simulation.
 
-The run: the Laval rotor of seed 002 App. C.2.1 in its two floating ring bearings, run up fast,
+The run: the Laval rotor of [Schweizer] App. C.2.1 in its two floating ring bearings, run up fast,
 0 -> 2000 Hz in 0.1 s (10 000 macro steps).  Its inner films become unstable during the run.
 The classification finds that from the journal whirl spectrum alone; the test checks the
 measured whirl frequency against a quantity the classifier does not use, the inner film's
 effective angular velocity omega_J + omega_R - 2 d(delta)/dt that the bearing FMU computes from
-the film kinematics (seed 002 eq. A.9).  The bearings of the symmetric rotor whirl in phase,
+the film kinematics ([Schweizer] eq. A.9).  The bearings of the symmetric rotor whirl in phase,
 i.e. in the translational mode: Sub2.
 """
 from __future__ import annotations
@@ -59,7 +59,7 @@ def test_cli_analyze_on_a_real_run(fast_run, capsys):
     s2 = sub[0]
     assert 500.0 < s2["onset_speed_hz"] < 1900.0
     assert s2["amplitude_m"] > 1e-6
-    # independent check against the bearing's own kinematics (seed 002 eq. A.9): with the inner
+    # independent check against the bearing's own kinematics ([Schweizer] eq. A.9): with the inner
     # film orbit dominated by a forward whirl at f_w, d(delta)/dt ~ 2 pi f_w, so the recorded
     # omega_eff = omega_J + omega_R - 2 d(delta)/dt ~ omega_J + omega_R - 4 pi f_w; a synchronous
     # orbit would give omega_R - omega_J instead (about -0.7 (omega_J + omega_R) here)

@@ -24,7 +24,7 @@ def run(core, journal, t_end, h, housing=(0, 0, 0, 0), t0=0.0, record=None):
 
 
 def petroff_ratio(p):
-    """Seed 003 eq. 4: ring speed ratio of a concentric bearing."""
+    """[Bin] eq. 4: ring speed ratio of a concentric bearing."""
     return 1.0 / (1.0 + (p["outer.eta"] / p["inner.eta"]) * (p["outer.D"] / p["inner.D"]) ** 3
                   * (p["outer.B"] / p["inner.B"]) * (p["inner.C"] / p["outer.C"]))
 
@@ -428,7 +428,7 @@ def test_bad_parameters_and_inputs_raise_named_errors():
 
 @pytest.mark.parametrize("damping", [2000.0, 200.0, 50.0])
 def test_massless_mount_with_damping_below_the_film_damping(damping):
-    """Seed 002's housing damping (200 N s/m) is below the outer film's squeeze damping: the
+    """[Schweizer]'s housing damping (200 N s/m) is below the outer film's squeeze damping: the
     algebraic mount rate D w = F_bore(w) - K u must be solved, not iterated as a fixed point."""
     p = {"mount.elastic": True, "mount.kx": 1e8, "mount.ky": 1e8, "mount.dx": damping,
          "mount.dy": damping, "mount.m": 0.0}

@@ -1,4 +1,4 @@
-"""Bad-input campaign, files (issue 18): what a new user and a hostile file give the command line.
+"""Bad-input campaign, files: what a new user and a hostile file give the command line.
 
 Every case must end in one line on stderr that names the file, key or component, exit code 2,
 no traceback, and no file written outside the target. Nothing here builds an FMU.

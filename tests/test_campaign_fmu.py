@@ -1,4 +1,4 @@
-"""Fault campaign inside the bearing FMU (issue 18): crafted state blobs through
+"""Fault campaign inside the bearing FMU: crafted state blobs through
 fmi2DeSerializeFMUstate, unknown value references, bad parameters, damaged blobs.
 
 Every case: no exception out of the slave, no host crash, an error logged that names what is wrong,

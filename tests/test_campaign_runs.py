@@ -1,4 +1,4 @@
-"""Fault campaign, runs (issue 18): concurrent runs into one directory, re-runs, SIGKILL, Ctrl-C of a
+"""Fault campaign, runs: concurrent runs into one directory, re-runs, SIGKILL, Ctrl-C of a
 study.
 
 * one writer per results directory: a second writer or run is refused with one line before it

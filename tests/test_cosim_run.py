@@ -1,8 +1,8 @@
-"""Co-simulation runs (issue 5 "Master algorithms", "Results", "CLI", "Failures").
+"""Co-simulation runs: master algorithms, results, CLI, failures.
 
 The FMUs are built once per session into a temporary build cache; their numba cores are cached
 in a session temp dir (FRB_COSIM_FMU_CACHE), so only the first run compiles. Every run uses the
-Laval rotor of seed 002 App. C.2.1 in floating ring bearings (examples/laval_rotor_frb.toml),
+Laval rotor of [Schweizer] App. C.2.1 in floating ring bearings (examples/laval_rotor_frb.toml),
 for a few ms of simulated time.
 """
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""System file parsing (issue 5 "System file"): examples load, auto-wiring, every error names its key."""
+"""System file parsing: examples load, auto-wiring, every error names its key."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -32,7 +32,7 @@ def test_default_system_is_package_data_and_linked_from_examples():
     assert set(d.components) == {"rotor", "compressor_bearing", "turbine_bearing"}
     assert d.components["rotor"].parameters["n_modes"] == 12
     assert d.simulation.macro_step == 1e-5
-    # seed 003 Table 1 bearings = the FMU defaults: no bearing parameter overridden
+    # [Bin] Table 1 bearings = the FMU defaults: no bearing parameter overridden
     assert d.components["compressor_bearing"].parameters == {}
     assert d.master.algorithm == "gauss-seidel" and d.master.linear_implicit
 

@@ -10,7 +10,7 @@ from fmu_bearing.film.kinematics import petroff_torque
 from fmu_bearing.film.reynolds_solver import solve_film
 from fmu_bearing.film.short_bearing import short_bearing_coefficients
 
-# inner film of seed 003 Table 1: D = 6.016 mm bore over a 6.000 mm shaft, L = 3.6 mm
+# inner film of [Bin] Table 1: D = 6.016 mm bore over a 6.000 mm shaft, L = 3.6 mm
 INNER = FilmGeometry(diameter=6.0e-3, width=3.6e-3, clearance=8.0e-6, eta=7.953e-3)
 
 

@@ -1,4 +1,4 @@
-"""FloatingRingBearing.fmu (issue 3 "Must hold" and "Checks" at the FMU level): built once per session (module).
+"""FloatingRingBearing.fmu, its guarantees and checks at the FMU level: built once per session (module).
 
 Checks: fmpy validate; interface == the declaration (names, causality, variability, units,
 descriptions, starts); runs in a clean interpreter without this project, and the second process
@@ -145,7 +145,7 @@ def test_model_description_is_the_declaration(md):
     assert (n.kg, n.m, n.s) == (1, 1, -2)
     rpm = [d for d in units["rad/s"].displayUnits if d.name == "rpm"][0]
     assert rpm.factor == pytest.approx(60 / (2 * math.pi), rel=1e-15)
-    # the public contract of issue 3
+    # the public contract of the bearing FMU
     names = {v.name: v for v in decl}
     assert [v.name for v in decl if v.causality == "input"][:9] == list(INPUTS)
     for n in ("journal.Fx", "journal.Fy", "journal.torque", "housing.Fx", "housing.Fy", "ring.omega",
@@ -424,7 +424,7 @@ def _held_in_contact(k, h):
 def test_floating_ring_contact_keeps_the_run_going(md, unzipped, case, h):
     """Floating ring (default): the journal orbit (whirl 0.45 W) ramped to 15 um radius over 2 ms
     pushes the ring into its bore and the inner film into contact; or the journal starts at 1.02 C
-    from the bore centre with the ring concentric. The run goes on (issue 3: contact keeps it going)."""
+    from the bore centre with the ring concentric. The run goes on (contact keeps it going)."""
     inputs = _ramped_orbit if case == "ramped orbit" else _held_in_contact
     a = Inst(md, unzipped, "floating_contact", h=h, init=False)
     contact = []
@@ -554,7 +554,7 @@ def test_oil_temperature_outside_the_viscosity_law_names_oil_T(md, unzipped, oil
 
 
 @pytest.mark.xfail(strict=True, reason="pythonfmu 0.7.0 via orchestrator FmuSlaveBase: do_step returning "
-                                       "False gives fmi2Discard, issue 3 asks for fmi2Error")
+                                       "False gives fmi2Discard where fmi2Error is wanted")
 def test_error_status_of_do_step_is_fmi2Error(md, unzipped):
     a = Inst(md, unzipped, "status", reals={"inner.C": 0.0})
     try:

@@ -1,4 +1,4 @@
-"""FMU documentation of both FMUs (issue 8 "FMU documentation"), read from the built files.
+"""FMU documentation of both FMUs, read from the built files.
 
 modelDescription.xml is parsed here with ElementTree, independently of the declarations it is
 generated from, and checked against FMI 2.0 and the issue's rules:

@@ -1,4 +1,4 @@
-"""FlexibleRotor.fmu (issue 4 "FMU interface" and "Must hold"): built once per session.
+"""FlexibleRotor.fmu, its interface and guarantees: built once per session.
 
 Checks: fmpy validate; interface == the declaration (names, units, descriptions, starts);
 runs in a clean interpreter without this project; simulate_fmu == RotorCore called directly;

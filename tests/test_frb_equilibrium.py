@@ -8,7 +8,7 @@
   with s0 = eta R L^3 / (2 C^2) and W = omega_j + omega_b - 2 d(delta)/dt
   (e.g. Childs 1993, ch. 3; Vance 1988), not through the project's film code;
 * Raimondi & Boyd's Sommerfeld numbers for the finite film;
-* seed 003 eq. 4 for the ring speed of concentric films;
+* [Bin] eq. 4 for the ring speed of concentric films;
 * second-order convergence of the central differences toward the table's own derivative.
 """
 import math
@@ -145,7 +145,7 @@ def test_finite_film_equilibrium_matches_raimondi_boyd(b_over_d, eps):
 def test_ring_speed_ratio_concentric_limit_is_seed003_eq4():
     m = FilmModel({})
     lam = concentric_speed_ratio(m.p)
-    # seed 003 eq. 4 written out here from Table 1
+    # [Bin] eq. 4 written out here from Table 1
     ref = 1.0 / (1.0 + (9.352 / 7.953) * (9.540 / 6.000) ** 3 * (6.150 / 3.600) * (8.0 / 30.0))
     assert lam == pytest.approx(ref, rel=1e-12)
     eq = bearing_equilibrium(m, 160000 * RPM, (0.0, 0.0), ring_gravity=(0.0, 0.0))
@@ -205,7 +205,7 @@ def test_short_film_coefficients_converge_at_second_order():
 
 
 def test_seed003_bearing_at_160000_rpm_orders_of_magnitude():
-    """Seed 003 Tables 2-3 (turbine bearing, 160 000 rpm): the inner film's cross-coupled
+    """[Bin] Tables 2-3 (turbine bearing, 160 000 rpm): the inner film's cross-coupled
     stiffness is an order of magnitude above its direct stiffness and above the outer film's;
     damping of the inner film > outer film; damping nearly symmetric with small off-diagonals."""
     m = FilmModel({})
@@ -238,7 +238,7 @@ def test_bad_inputs_are_clear_errors():
 
 def test_prescribed_ring_speed():
     """A prescribed ring speed equal to the torque-balance speed gives the same state; a slower
-    ring (seed 003's lambda = 0.24 < 0.317 from the balance) leaves a driving torque on it,
+    ring ([Bin]'s lambda = 0.24 < 0.317 from the balance) leaves a driving torque on it,
     and the outer film's cross-coupled stiffness scales with the ring speed (K_xy ~ omega_R)."""
     m = FilmModel({})
     w = 160000 * RPM

@@ -1,12 +1,12 @@
 """The rotor and both bearings under libcosim (libcosimpy, the Open Simulation Platform's master)
-against our master (issue 8 "Other masters").
+against our master.
 
 libcosim's fixed-step algorithm steps every FMU from the values transferred at the end of the
 previous step (Jacobi, plain value transfer, no extrapolation), so the reference is our master
 with ``[master] algorithm = "jacobi"``, ``extrapolation = 0``; the bearings' ``journal.dF..``
 linearization outputs are connected to the rotor's ``<station>.dF..`` inputs as ordinary
 connections in both (``linear_implicit = true``). System: the default turbocharger rotor (12
-Craig-Bampton modes) in two floating ring bearings (FMU defaults, seed 003 Table 1), run-up to
+Craig-Bampton modes) in two floating ring bearings (FMU defaults, [Bin] Table 1), run-up to
 15 000 rad/s in 2 ms, H = 10 us, 5 ms (500 macro steps).
 
 Tolerances (max |difference| / max |signal| of each compared signal):

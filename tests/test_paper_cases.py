@@ -1,4 +1,4 @@
-"""Short versions of the paper cases (issue 6, "Reproduce the papers"); the full run-ups are
+"""Short versions of the paper cases; the full run-ups are
 validation/run_validation.py and validation/REPORT.md.
 
 A full run-up takes minutes, so each test holds the shaft at one constant speed taken from the
@@ -8,16 +8,16 @@ whirl, it grows to the limit cycle within a few tens of ms; where it does not, i
 test measures the limit cycle with the block spectra of validation/spectra.py over the last part
 of the run and checks a physical signature of the paper against an independent number:
 
-* seed 002 App. C.1 (plain bearings, d_ex = 90 N s/m): inside the whirl range the sub-synchronous
+* [Schweizer] App. C.1 (plain bearings, d_ex = 90 N s/m): inside the whirl range the sub-synchronous
   component dominates and its frequency lies below both 0.5 x shaft speed (the fluid-film whirl
   bound) and sqrt(c_shaft/m) (the natural frequency on rigid supports, which the film in series
   can only lower); above the range the rotor has passed through and runs synchronously;
-* seed 002 App. C.2.1 (floating ring bearings): inner whirl at 0.5 (omega_J + omega_R) with the
+* [Schweizer] App. C.2.1 (floating ring bearings): inner whirl at 0.5 (omega_J + omega_R) with the
   ring speed the run itself measures, carried by the inner film; outer whirl at 0.5 omega_R,
   carried by the outer film, at a higher speed;
-* seed 002 App. C.2.2: above the Total Instability onset the whirl frequency is near
+* [Schweizer] App. C.2.2: above the Total Instability onset the whirl frequency is near
   sqrt(c/m) = 390 Hz with both films near eps = 1;
-* seed 003 on the default turbocharger: at a speed where the small unbalance (0.05 g mm) whirls,
+* [Bin] on the default turbocharger: at a speed where the small unbalance (0.05 g mm) whirls,
   the large one (0.4 g mm) suppresses the sub-synchronous component.
 """
 from __future__ import annotations
@@ -78,7 +78,7 @@ def line_amp(f, a, f0, tol_hz):
     return float(a[near].max())
 
 
-# ---------------------------------------------------------------- seed 002 App. C.1
+# ---------------------------------------------------------------- [Schweizer] App. C.1
 
 C1_CHANNELS = ["rotor.omega", "rotor.disk_centre.x", "rotor.disk_centre.y", "left.inner.eps"]
 C1_F_RIGID = math.sqrt(2.0e6 / 0.1) / (2.0 * math.pi)   # sqrt(c_shaft/m) = 711.8 Hz
@@ -105,14 +105,14 @@ def test_c1_plain_bearing_oil_whirl_then_passed_through(env, tmp_path):
     assert r["left.inner.eps"][r["time"] > 0.05].max() < 0.15
 
 
-# ---------------------------------------------------------------- seed 002 App. C.2.1
+# ---------------------------------------------------------------- [Schweizer] App. C.2.1
 
 C21_CHANNELS = ["rotor.omega", "rotor.disk_centre.x", "left.inner.eps", "left.outer.eps", "left.ring.omega"]
 
 
 def test_c21_inner_whirl_at_half_journal_plus_ring_speed(env, tmp_path):
     """Inner whirl range of the full run: 740 ... 1880 Hz. At 1200 Hz the whirl frequency is
-    near 0.5 (omega_J + omega_R) (seed 002 App. A.2) with the ring speed of this run, clearly
+    near 0.5 (omega_J + omega_R) ([Schweizer] App. A.2) with the ring speed of this run, clearly
     apart from the outer film's 0.5 omega_R, and the inner film carries it (large inner eps)."""
     n = 1200.0
     r = run_at_speed("laval_rotor_c21_frb.toml", n, 0.1, tmp_path / "inner", C21_CHANNELS)
@@ -144,7 +144,7 @@ def test_c21_outer_whirl_at_half_ring_speed_after_inner_passed(env, tmp_path):
     assert r["left.inner.eps"][late].max() < 0.2
 
 
-# ---------------------------------------------------------------- seed 002 App. C.2.2
+# ---------------------------------------------------------------- [Schweizer] App. C.2.2
 
 C22_CHANNELS = ["rotor.omega", "rotor.disk_centre.x", "left.inner.eps", "left.outer.eps", "left.ring.omega"]
 C22_F_EIG = math.sqrt(1.2e7 / 2.0) / (2.0 * math.pi)   # sqrt(c_shaft/m) = 389.9 Hz
@@ -152,7 +152,7 @@ C22_F_EIG = math.sqrt(1.2e7 / 2.0) / (2.0 * math.pi)   # sqrt(c_shaft/m) = 389.9
 
 def test_c22_total_instability_whirls_at_the_rotor_natural_frequency(env, tmp_path):
     """Above its Total Instability onset (2946 Hz in the run-up of validation/REPORT.md) the rotor
-    whirls at sqrt(c_shaft/m) = 390 Hz (seed 002 App. C.2.2): the frequency has left both film
+    whirls at sqrt(c_shaft/m) = 390 Hz ([Schweizer] App. C.2.2): the frequency has left both film
     whirls, above the outer film's 0.5 omega_R and far below the inner film's
     0.5 (omega_J + omega_R), and both films run near eps = 1 (the films are stiff, so the rotor
     mode is that of the shaft on rigid supports)."""
@@ -169,14 +169,14 @@ def test_c22_total_instability_whirls_at_the_rotor_natural_frequency(env, tmp_pa
     assert np.mean(r["left.outer.eps"][late]) > 0.9
 
 
-# ---------------------------------------------------------------- seed 003, default turbocharger
+# ---------------------------------------------------------------- [Bin], default turbocharger
 
 S3_CHANNELS = ["rotor.omega", "rotor.compressor_nose.x", "turbine_bearing.inner.eps", "turbine_bearing.ring.omega"]
 
 
 def test_seed003_large_unbalance_suppresses_the_subsynchronous_whirl(env, tmp_path):
     """Full run-ups (validation/REPORT.md): with 0.05 g mm per wheel the inner-film whirl (Sub1,
-    conical) is there from 24 000 to 88 000 rpm, with 0.2 and 0.4 g mm it is not (seed 003
+    conical) is there from 24 000 to 88 000 rpm, with 0.2 and 0.4 g mm it is not ([Bin]
     Sec. 4: larger unbalance suppresses the sub-synchronous components). At 39 000 rpm the same
     rotor with 0.05 g mm whirls near 0.5 (omega_J + omega_R) with a sub-synchronous amplitude
     above its 1x, while with 0.4 g mm the sub-synchronous part is below 2 % of the 1x, which

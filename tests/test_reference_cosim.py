@@ -1,10 +1,10 @@
-"""Issue 5's key check: the co-simulation against the monolithic reference.
+"""The key check of the master: the co-simulation against the monolithic reference.
 
-Systems: seed 002 App. C.2.1 Laval rotor (examples/laval_rotor.toml: m = 0.1 kg, c_shaft =
+Systems: [Schweizer] App. C.2.1 Laval rotor (examples/laval_rotor.toml: m = 0.1 kg, c_shaft =
 3000 N/mm, 5 g journals) in two full-floating ring bearings with finite-length films
 (the product default), at a fixed 1500 Hz for 20 ms from rest (journal centred, ring at rest):
 the drop into the films, the ring spin-up and the synchronous unbalance orbit; and the default
-turbocharger (seed 003 bearings, Craig-Bampton rotor) at 20 000 rad/s for 10 ms.  Master: the
+turbocharger ([Bin] bearings, Craig-Bampton rotor) at 20 000 rad/s for 10 ms.  Master: the
 system file defaults (Gauss-Seidel, rotor first, linear-implicit, no extrapolation), which give
 the bearings ``linearization = "step"``.
 
@@ -132,7 +132,7 @@ def test_default_turbocharger_within_2_percent_at_top_speed(tmp_path):
 
 
 def test_reference_runs_the_shipped_laval_frb_example(tmp_path):
-    """The example system file itself (finite films, seed 002 ring estimate) runs through
+    """The example system file itself (finite films, [Schweizer] ring estimate) runs through
     the reference with its own channel selection (shortened to 2 ms)."""
     d = load_system_file(ROOT / "examples" / "laval_rotor_frb.toml")
     s = run_reference(d, tmp_path / "ex", stop_time=0.002)

@@ -1,4 +1,4 @@
-"""Helpers shared by the reference tests (no tests here): the seed 002 App. C.2.1 Laval rotor
+"""Helpers shared by the reference tests (no tests here): the [Schweizer] App. C.2.1 Laval rotor
 in floating ring bearings as a system file text."""
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 LAVAL_ROTOR = ROOT / "examples" / "laval_rotor.toml"
 
-#: Seed 002 App. C.2.1 bearings: D_i/D_o = 6/9.5 mm, B_i/B_o = 3.6/6.15 mm,
+#: [Schweizer] App. C.2.1 bearings: D_i/D_o = 6/9.5 mm, B_i/B_o = 3.6/6.15 mm,
 #: psi_i/psi_o = 3.8e-3/6.7e-3 (C = psi D/2), eta_i/eta_o = 0.01/0.015 Pa s.
 LAVAL_FRB = {
     "inner.D": 6.0e-3, "inner.B": 3.6e-3, "inner.C": 3.8e-3 * 3.0e-3, "inner.eta": 0.01,
@@ -34,7 +34,7 @@ def laval_frb_text(*, stop_time=0.02, macro_step=1e-5, output_interval=1e-5, spe
     w1 = 2 * math.pi * (speed_hz if end_speed_hz is None else end_speed_hz)
     bp = dict(LAVAL_FRB, film_model=film_model)
     bp.update(bearing or {})
-    lines = ['title = "Laval rotor in floating ring bearings (seed 002 App. C.2.1), test system"',
+    lines = ['title = "Laval rotor in floating ring bearings ([Schweizer] App. C.2.1), test system"',
              "[components.rotor]", 'fmu = "FlexibleRotor"', "[components.rotor.parameters]",
              f'rotor_file = "{rotor_file}"', f'"speed.start_speed" = {w0!r}',
              f'"speed.end_speed" = {w1!r}', f'"speed.ramp_time" = {float(ramp_time)!r}']

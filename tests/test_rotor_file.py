@@ -68,7 +68,7 @@ def test_default_turbocharger_matches_seed_001_table_1():
 
 
 def test_laval_example_has_paper_shaft_stiffness():
-    """Seed 002 App. C.2.1: c_shaft = 3000 N/mm between disk and journals."""
+    """[Schweizer] App. C.2.1: c_shaft = 3000 N/mm between disk and journals."""
     d = load_rotor_file(ROOT / "examples" / "laval_rotor.toml")
     red = reduce_massless(assemble(d))
     K = red.K

@@ -176,7 +176,7 @@ def test_core_follows_profile_and_input(turbo):
 
 
 def test_unbalance_force_is_inertia_of_eccentric_mass():
-    """F = -m d^2/dt^2 [e cos(phi+beta), e sin(phi+beta)] with phi(t) from a run-up (seed 003 eq. 7-8)."""
+    """F = -m d^2/dt^2 [e cos(phi+beta), e sin(phi+beta)] with phi(t) from a run-up ([Bin] eq. 7-8)."""
     me, beta = 0.4e-6, 0.7
     p = RunUpProfile(start_speed=3000.0, end_speed=9000.0, ramp_time=0.01)
     t, dt = 0.004, 1e-6

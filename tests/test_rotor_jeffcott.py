@@ -1,6 +1,6 @@
 """Jeffcott (Laval) rotor against closed forms, and the bearing-linearization path.
 
-Rotor: disk m_d on a massless shaft of stiffness k (seed 002 App. C style),
+Rotor: disk m_d on a massless shaft of stiffness k ([Schweizer] App. C style),
 journals of mass m_j on bearing stations.  Per direction (isotropic, symmetric):
 disk x_d and the two journals moving together x_j (mass 2 m_j):
 
@@ -208,7 +208,7 @@ def test_stable_beyond_explicit_limit_of_stiff_film():
 
 @pytest.mark.slow
 def test_laval_example_run_up_peaks_at_critical_speed():
-    """examples/laval_rotor.toml (seed 002 App. C) with an external damper d_ex at the disk, run up
+    """examples/laval_rotor.toml ([Schweizer] App. C) with an external damper d_ex at the disk, run up
     through its critical speed on a stiff linearized film: the disk amplitude peaks just above
     sqrt(c_shaft/m), within 1 % of the steady-state resonance amplitude (at this slow ramp the
     converged peak is 1.0003 times it: h = 2.5, 1 us and 20 us with the default 2.5 us sub-steps
@@ -220,7 +220,7 @@ def test_laval_example_run_up_peaks_at_critical_speed():
     from fmu_rotor.speed import RunUpProfile
 
     d = load_rotor_file(Path(__file__).resolve().parents[1] / "examples" / "laval_rotor.toml")
-    d_ex = 60.0  # N s/m, as in seed 002 Fig. 1 (30 and 60 N s/m)
+    d_ex = 60.0  # N s/m, as in [Schweizer] Fig. 1 (30 and 60 N s/m)
     d = dataclasses.replace(d, supports=(Support(name="d_ex", node=1, cxx=d_ex, cyy=d_ex),))
     k = 3.0e6
     m = 0.1

@@ -230,7 +230,7 @@ def test_below_threshold_and_backward_whirl_are_synchronous(tmp_path):
 def test_total_instability(tmp_path):
     """Outer whirl (Sub3) first; then inner and outer films whirl together at one frequency
     (390 Hz, between the nominal inner and outer whirl frequencies) with both eccentricities
-    near 1: Total Instability (seed 002 App. C.2.2)."""
+    near 1: Total Instability ([Schweizer] App. C.2.2)."""
     t, f_j, phi = runup(2.0, f0=500.0, rate=1000.0)
     rho = 0.25
     ch = base_channels(t, f_j, phi, rho)
@@ -279,7 +279,7 @@ def test_total_instability(tmp_path):
 
 
 def test_fixed_ring_oil_whirl(tmp_path):
-    """Plain bearings (ring.fixed, ring speed 0): oil whirl near 0.5 omega_J (seed 002 App. C.1)
+    """Plain bearings (ring.fixed, ring speed 0): oil whirl near 0.5 omega_J ([Schweizer] App. C.1)
     is inner-film whirl; the fixed ring's outer film is left out of the responses."""
     t, f_j, phi = runup(1.0)
     ch = base_channels(t, f_j, phi, ring_ratio=0.0)
@@ -331,7 +331,7 @@ def test_failed_short_run_and_bad_input(tmp_path):
 
 
 def test_inner_and_outer_whirl_at_two_frequencies_is_not_total_instability(tmp_path):
-    """Seed 002 Remark 1: inner and outer films unstable at once but at different frequencies
+    """[Schweizer] Remark 1: inner and outer films unstable at once but at different frequencies
     (Sub2 and Sub3 together) is not Total Instability, even at high eccentricities."""
     t, f_j, phi = runup(1.0, f0=1000.0, rate=1000.0)
     rho = 0.25
@@ -358,7 +358,7 @@ def test_inner_and_outer_whirl_at_two_frequencies_is_not_total_instability(tmp_p
 
 
 def test_sub1_to_sub2_bifurcation_is_a_frequency_jump(tmp_path):
-    """Seed 002 sec. 1 (III): the inner whirl jumps from the conical mode (bearings in anti-phase)
+    """[Schweizer] sec. 1 (III): the inner whirl jumps from the conical mode (bearings in anti-phase)
     to the translational mode (in phase) at a higher frequency: one Sub1 range, then one Sub2
     range, split at the jump.  A whirl whose bearing phase drifts through 90 deg on one continuous
     frequency track (the mode's node crossing a bearing) keeps its label."""

@@ -1,4 +1,4 @@
-"""Redundancy-analysis sensitivity (seed 001 App. A.1 eq. 3-5) on synthetic cases with known coefficients."""
+"""Redundancy-analysis sensitivity ([Koutsovasilis] App. A.1 eq. 3-5) on synthetic cases with known coefficients."""
 import itertools
 import math
 

@@ -1,4 +1,4 @@
-"""SSP export/import (issue 8 "Other masters", SSP): orchestrator/interop/ssp.py and frb-cosim ssp-*.
+"""SSP export/import: orchestrator/interop/ssp.py and frb-cosim ssp-*.
 
 * The exported .ssp passes fmpy's SSP 1.0 schema validation (fmpy.ssp.ssd.read_ssd) and fmpy's
   SSP runner (fmpy.ssp.simulation.simulate_ssp: fixed step, Jacobi, no iteration) runs it.
@@ -335,7 +335,7 @@ def test_export_rejects_unknown_parameter(env, tmp_path):
 
 
 def test_laval_frb_example_round_trip(env, tmp_path):
-    """Seed 002 App. C.2.1 (examples/laval_rotor_frb.toml): a rotor built for another rotor file
+    """[Schweizer] App. C.2.1 (examples/laval_rotor_frb.toml): a rotor built for another rotor file
     (its rotor_file is not exported, the rotor FMU ships that file) and bearing parameters."""
     d = load_system_file(Path(__file__).resolve().parents[1] / "examples" / "laval_rotor_frb.toml")
     ssp = export_ssp(d, tmp_path / "laval.ssp")

@@ -196,7 +196,7 @@ def test_example_studies_load():
     u = load_study_file(ROOT / "examples/studies/seed003_unbalance.toml")
     d = u.design()
     assert len(d) == 16
-    levels = [0.05, 0.1, 0.2, 0.4]                           # seed 003 Table 4, g mm
+    levels = [0.05, 0.1, 0.2, 0.4]                           # [Bin] Table 4, g mm
     assert sorted({x["compressor_unbalance_gmm"] for x in d}) == levels
     assert sorted({x["turbine_unbalance_gmm"] for x in d}) == levels
     doe = load_study_file(ROOT / "examples/studies/seed001_bearing_doe.toml")

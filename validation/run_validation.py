@@ -1,16 +1,16 @@
 #!/usr/bin/env python3
 """Reproduce the run-ups of the seed papers with frb-cosim and write validation/REPORT.md.
 
-Cases (issue 6, "Reproduce the papers"):
+Cases:
 
-* ``c1``: seed 002 App. C.1, Laval rotor in plain bearings with external damping
+* ``c1``: [Schweizer] App. C.1, Laval rotor in plain bearings with external damping
   (examples/laval_rotor_plain_bearings.toml): onset of oil whirl, passed through;
-* ``c21``: seed 002 App. C.2.1, Laval rotor in floating ring bearings
+* ``c21``: [Schweizer] App. C.2.1, Laval rotor in floating ring bearings
   (examples/laval_rotor_c21_frb.toml): inner whirl, passed through, then outer whirl;
-* ``c22``: seed 002 App. C.2.2, Laval rotor reaching Total Instability
+* ``c22``: [Schweizer] App. C.2.2, Laval rotor reaching Total Instability
   (examples/laval_total_instability.toml): whirl frequency jumping to sqrt(c/m) = 390 Hz;
   ``c22x`` (only with ``--only c22x``): the same run-up continued to 6000 Hz at 300 Hz/s;
-* ``seed003``: seed 003 unbalance levels 0.05, 0.1, 0.2, 0.4 g mm on the default turbocharger
+* ``seed003``: [Bin] unbalance levels 0.05, 0.1, 0.2, 0.4 g mm on the default turbocharger
   (examples/seed003_unbalance_0p05/0p1/0p2/0p4.toml): sub-synchronous components suppressed as
   the unbalance grows.
 
@@ -31,7 +31,7 @@ Usage::
     python3 validation/run_validation.py --report-only   # analyse existing runs only
 
 Wall time measured on the 2-core machine (shared, load 3 ... 10): C.1 1.7 min, C.2.1 4 ... 6.5 min,
-C.2.2 2.5 ... 6.5 min, each seed 003 level about 2 min, the analyses a few minutes; the optional
+C.2.2 2.5 ... 6.5 min, each [Bin] level about 2 min, the analyses a few minutes; the optional
 extended C.2.2 run (20 s, with contact in the Total Instability) more than 35 min.
 """
 from __future__ import annotations
@@ -73,20 +73,20 @@ class Case:
 
 LAVAL_CASES = [
     Case("c1", "examples/laval_rotor_plain_bearings.toml",
-         "Seed 002 App. C.1: Laval rotor in plain bearings, d_ex = 90 N s/m",
+         "[Schweizer] App. C.1: Laval rotor in plain bearings, d_ex = 90 N s/m",
          "rotor.disk_centre.x", "left",
          {"resonance_s": 2.7, "onset_s": 3.7, "stable_again_s": 5.9}),
     Case("c21", "examples/laval_rotor_c21_frb.toml",
-         "Seed 002 App. C.2.1: Laval rotor in floating ring bearings (no Total Instability)",
+         "[Schweizer] App. C.2.1: Laval rotor in floating ring bearings (no Total Instability)",
          "rotor.disk_centre.x", "left",
          {"inner_onset_s": 2.9, "inner_end_s": 4.8, "outer_onset_s": 6.7}),
     Case("c22", "examples/laval_total_instability.toml",
-         "Seed 002 App. C.2.2: Laval rotor reaching Total Instability",
+         "[Schweizer] App. C.2.2: Laval rotor reaching Total Instability",
          "rotor.disk_centre.x", "left",
          {"outer_onset_s": 3.6, "ti_onset_s": 7.7, "ti_freq_hz": 390.0}),
     # the same system run up further at the paper's acceleration (300 Hz/s): 0 -> 6000 Hz in 20 s
     Case("c22x", "examples/laval_total_instability.toml",
-         "Seed 002 App. C.2.2 extended: the same run-up continued to 6000 Hz (300 Hz/s)",
+         "[Schweizer] App. C.2.2 extended: the same run-up continued to 6000 Hz (300 Hz/s)",
          "rotor.disk_centre.x", "left",
          {"outer_onset_s": 3.6, "ti_onset_s": 7.7, "ti_freq_hz": 390.0},
          speed_override={"speed.start_speed": 0.0, "speed.end_speed": 2 * math.pi * 6000.0,
@@ -94,7 +94,7 @@ LAVAL_CASES = [
 ]
 SEED003_CASES = [
     Case(f"seed003_{tag}", f"examples/seed003_unbalance_{tag}.toml",
-         f"Seed 003 unbalance {u} g mm, default turbocharger", "rotor.compressor_nose.x",
+         f"[Bin] unbalance {u} g mm, default turbocharger", "rotor.compressor_nose.x",
          "turbine_bearing", {"unbalance_gmm": u})
     for tag, u in SEED003_LEVELS
 ]
@@ -511,7 +511,7 @@ def section_seed003(ms: dict) -> list[str]:
                      float(max(m["data"][f"{b}.outer.eps"].max() for b in ("compressor_bearing", "turbine_bearing")))))
     ax.set_xlabel("shaft speed [1000 rpm]")
     ax.set_ylabel("amplitude [um] (solid: largest sub-sync peak, dashed: 1x)")
-    ax.set_title("Seed 003 levels on the default turbocharger (compressor nose, x)", fontsize=9)
+    ax.set_title("[Bin] levels on the default turbocharger (compressor nose, x)", fontsize=9)
     ax.legend(fontsize=7)
     ax.set_ylim(1e-3, None)
     fig.tight_layout()
@@ -521,7 +521,7 @@ def section_seed003(ms: dict) -> list[str]:
 
     d0 = ms[keys[0]]["data"]
     sp = d0["rotor.omega"] * 60 / (2 * math.pi)
-    L = ["## Seed 003: unbalance 0.05 ... 0.4 g mm on the default turbocharger", "",
+    L = ["## [Bin]: unbalance 0.05 ... 0.4 g mm on the default turbocharger", "",
          f"Runs: `frb-cosim run examples/seed003_unbalance_<level>.toml`, {sp[0]:.0f} -> {sp[-1]:.0f} rpm in "
          f"{d0['time'][-1]:.0f} s. Figures: [waterfalls](figures/{wf.name}), [amplitudes](figures/{af.name}).", "",
          f"![seed003 waterfalls](figures/{wf.name})", "", f"![seed003 amplitudes](figures/{af.name})", "",

@@ -3,7 +3,7 @@
 A film is given by its diameter D, width B, radial clearance C [m] and viscosity eta [Pa s].
 Its state is the eccentricity ratio eps, its rate eps_dot [1/s], the angular velocities of
 journal and bushing omega_j, omega_b and of the line of centres delta_dot [rad/s], from
-which ``omega_eff = omega_j + omega_b - 2 delta_dot`` (seed 002 eq. A.5).  See
+which ``omega_eff = omega_j + omega_b - 2 delta_dot`` ([Schweizer] eq. A.5).  See
 film_kinematics for the formulas; forces are in the line-of-centres frame (e_r, e_t).
 """
 from __future__ import annotations

@@ -1,10 +1,10 @@
-"""One film in global coordinates: gap kinematics (seed 002 App. A), table or short-bearing
+"""One film in global coordinates: gap kinematics ([Schweizer] App. A), table or short-bearing
 forces, friction torques, dissipation and the contact model.  numba only, no FMI.
 
 The film lies between an inner member ("journal": the shaft for the inner film, the ring
 for the outer one) and an outer member ("bushing": the ring, or the housing bore).  Inputs
 are the gap vector ``D = x_inner - x_outer`` [m], its rate ``V`` [m/s] and the spin of both
-members [rad/s].  Kinematics (seed 002 eq. A.2-A.5):
+members [rad/s].  Kinematics ([Schweizer] eq. A.2-A.5):
 
     eps = |D| / C,  e_r = D / |D|,  e_t = z x e_r,
     eps_dot = V . e_r / C,   eps delta_dot = (e_r x V) / C,

@@ -9,7 +9,7 @@ Squeeze formulation (docs/film_model.md): the Reynolds right-hand side
 so that pure rotation (omega_eff > 0) is ``alpha = pi/2``, pure squeeze toward the minimum
 film (eps_dot > 0) ``alpha = 0``, and omega_eff < 0 maps to ``alpha`` in (pi, 2 pi).
 
-Dimensional quantities (seed 000 eq. 5-8, written for the v-scaled tables), with
+Dimensional quantities ([RotorNoise] eq. 5-8, written for the v-scaled tables), with
 ``psi = C / R`` and the line-of-centres unit vectors ``e_r`` (bushing centre to journal
 centre) and ``e_t`` (``e_r`` turned +90 deg, the direction of positive rotation):
 

@@ -1,6 +1,6 @@
 """Direct solution of the dimensionless finite-length Reynolds equation with cavitation.
 
-The film between a journal and its bushing (docs/film_model.md, seed 000 eq. 1-3) obeys, in
+The film between a journal and its bushing (docs/film_model.md, [RotorNoise] eq. 1-3) obeys, in
 the frame of the line of centres,
 
     d/dphi(H^3 dPi/dphi) + (D/B)^2 d/dZ(H^3 dPi/dZ) = 6 omega_eff dH/dphi + 12 eps_dot cos(phi)
@@ -17,7 +17,7 @@ exactly, with ``P`` the solution of the complementarity problem
 
 where ``A P = b`` is the finite-volume form of
 ``-[d/dphi(H^3 dP/dphi) + (D/B)^2 d/dZ(H^3 dP/dZ)] = -12 cos(phi + alpha)``.
-It is solved by projected SOR (Cryer 1971, as in seed 000) with nested iteration: the
+It is solved by projected SOR (Cryer 1971, as in [RotorNoise]) with nested iteration: the
 problem is solved on a grid coarsened twice, then twice refined, each level starting from
 the interpolated coarser solution.
 """

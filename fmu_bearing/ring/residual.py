@@ -1,6 +1,6 @@
 """Right-hand side of the ring and mount equations and its Jacobian (numba).
 
-Equations (seed 002 App. A and §2, seed 003 eq. 3; docs/bearing_model.md):
+Equations ([Schweizer] App. A and §2, [Bin] eq. 3; docs/bearing_model.md):
 
     m_R a_R      = -F_i + F_o + m_R g            (F_i: inner film force on the journal,
     J_R dw_R/dt  = T_b,i + T_j,o                  F_o: outer film force on the ring)
@@ -8,7 +8,7 @@ Equations (seed 002 App. A and §2, seed 003 eq. 3; docs/bearing_model.md):
     D du/dt      = -F_o - K u                     (massless elastic mount, D > 0)
 
 With ``ring_fixed`` the ring is part of the bore (its mass joins the mount) and the inner
-film is a plain journal bearing in the housing (seed 002 App. C.1).  Gravity acts along -y.
+film is a plain journal bearing in the housing ([Schweizer] App. C.1).  Gravity acts along -y.
 Journal and housing motion over the macro step come from the inputs: ``inputs_at =
 step_start`` extrapolates x(t + tau) = x0 + v0 tau from the inputs at the step start
 (Jacobi-type masters); ``step_end`` takes the inputs as the state at the step end and

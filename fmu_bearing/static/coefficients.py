@@ -9,7 +9,7 @@ with ``d`` the displacement of the inner member relative to the outer member (jo
 ring, ring minus bore) in the global x, y frame (y up, rotation about +z from x toward y).
 The spins are held at their equilibrium values (the ring speed is slow compared with the
 translational dynamics, and at equilibrium the torque balance decouples to first order only
-approximately; this is the usual practice of seed 003 and of Lund's method).
+approximately; this is the usual practice of [Bin] and of Lund's method).
 
 :func:`film_coefficients` takes central differences of the bearing core's film forces
 (FilmModel): position steps ``step C``, velocity steps ``step C max(eps, 1e-6) omega_sum / 2``

@@ -1,7 +1,7 @@
 """Static equilibrium of the floating ring bearing under a static journal load (no FMI).
 
 Unknowns: the journal centre relative to the ring, the ring centre relative to the bore and
-the ring speed.  Equations (docs/bearing_model.md, seed 003 eq. 3):
+the ring speed.  Equations (docs/bearing_model.md, [Bin] eq. 3):
 
     F_i(x_J - x_R, omega_J, omega_R) + W       = 0     journal: inner film carries the load W
     -F_i + F_o(x_R, omega_R) + m_R g            = 0     ring: the outer film carries W + m_R g
@@ -15,7 +15,7 @@ film formula is repeated here.  The bore is the housing at rest (rigid mount).
 
 Solution: for a trial ring speed each film is solved on its own (2 x 2 damped Newton in
 ``d / C``); the ring speed is then the root of the net ring torque, bracketed around the
-concentric estimate of seed 003 eq. 4 and found by Brent's method.  With ``ring.fixed`` the
+concentric estimate of [Bin] eq. 4 and found by Brent's method.  With ``ring.fixed`` the
 bearing is a plain journal bearing and only the inner film is solved (``omega_R = 0``).
 """
 from __future__ import annotations
@@ -37,7 +37,7 @@ SPEED_RTOL = 1e-11
 
 
 def concentric_speed_ratio(p: dict) -> float:
-    """omega_R / omega_J of concentric films from the Petroff torques (seed 003 eq. 4)."""
+    """omega_R / omega_J of concentric films from the Petroff torques ([Bin] eq. 4)."""
     ri, ro = 0.5 * p["inner.D"], 0.5 * p["outer.D"]
     k = (p["outer.eta"] / p["inner.eta"]) * (ro / ri) ** 3 * (p["outer.B"] / p["inner.B"]) \
         * (p["inner.C"] / p["outer.C"])

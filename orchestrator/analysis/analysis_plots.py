@@ -1,12 +1,12 @@
-"""The plots of issue 6 (matplotlib Agg; each written as PNG and PDF).
+"""The plots of ``frb-cosim analyze --plots`` and the report (matplotlib Agg; each written as PNG and PDF).
 
 * :func:`plot_waterfall` (spectra of :func:`.spectra.amplitude_spectrogram`): spectrum cascade of any channel against shaft
-  speed, as a 3-D waterfall and a top view side by side (seed 002 Fig. 7 b, c), with the 1x and
+  speed, as a 3-D waterfall and a top view side by side ([Schweizer] Fig. 7 b, c), with the 1x and
   0.5x order lines and, optionally, the classified sub-synchronous peaks;
 * eccentricities of all films, ring speed ratios, effective angular velocities (inner/outer
-  ``omega_eff``, seed 002 App. A eq. A.9) against shaft speed, with the classified ranges shaded;
+  ``omega_eff``, [Schweizer] App. A eq. A.9) against shaft speed, with the classified ranges shaded;
 * orbits of the journal relative to the housing in short windows around chosen times;
-* bearing force spectra (seed 000 Fig. 5: force amplitude over frequency and rotor speed);
+* bearing force spectra ([RotorNoise] Fig. 5: force amplitude over frequency and rotor speed);
 * the Campbell diagram of the rotor (fmu_rotor.campbell.campbell_data on the rotor file of the
   run, with that file's linear bearing coefficients) with the measured sub-synchronous tracks.
 
@@ -271,7 +271,7 @@ def plot_orbits(run, stem, times, *, revolutions=20.0, min_window_s=2e-3, format
 
 def plot_force_spectra(run, stem, *, window_s=None, formats=FORMATS) -> list[Path]:
     """Top-view spectrum cascades of the bearing force on the housing (``<b>.housing.Fx`` when
-    recorded, else the film force on the journal ``<b>.journal.Fx``) for every bearing (seed 000
+    recorded, else the film force on the journal ``<b>.journal.Fx``) for every bearing ([RotorNoise]
     Fig. 5)."""
     plt = _mpl()
     items = []
@@ -401,7 +401,7 @@ def plot_campbell_tracks(run, stem, *, classified=None, result=None, n_modes=8, 
 # ------------------------------------------------------------------------------------ all plots
 
 def waterfall_channel(run):
-    """Default channel of the main waterfall: the first probe's y displacement (seed 002 Fig. 7
+    """Default channel of the main waterfall: the first probe's y displacement ([Schweizer] Fig. 7
     shows the vertical vibration of the measurement point), else the first bearing station's y."""
     rotor = run.speed_channel.split(".")[0]
     stations = {f"{b.rotor}.{b.station}" for b in run.bearings}

@@ -16,15 +16,15 @@ Method (docs/analysis.md explains it with the choices and tolerances):
    its frequency the parabolic interpolation of the log spectrum.  A peak counts when it is at
    least ``rel_threshold`` x the 1x amplitude, at least ``floor_clearance`` x the bearing's inner
    clearance and ``prominence`` x the median level of the band.
-4. Attribution (seed 002 App. A.2): inner-film whirl near 0.5 (omega_J + omega_R), outer-film
+4. Attribution ([Schweizer] App. A.2): inner-film whirl near 0.5 (omega_J + omega_R), outer-film
    whirl near 0.5 omega_R (ring speed from <bearing>.ring.omega; a fixed ring has omega_R = 0, so
-   plain-bearing oil whirl is near 0.5 omega_J, seed 002 App. C.1).  Inner whirl is Sub1 when it
+   plain-bearing oil whirl is near 0.5 omega_J, [Schweizer] App. C.1).  Inner whirl is Sub1 when it
    excites the conical mode, Sub2 for the translational mode: the conical part (z_2 - z_1)/2 of
    the two bearings' whirl at that frequency is larger than the translational part (z_1 + z_2)/2,
    i.e. their phase differs by more than 90 deg; the label is decided per segment of an inner
    whirl range between frequency jumps (the Sub1 -> Sub2 bifurcation), by the majority of the
    segment's first third.  Outer whirl is Sub3.  Total Instability
-   (seed 002 sec. 3, App. C.2.2): a sub-synchronous component with the inner and outer film
+   ([Schweizer] sec. 3, App. C.2.2): a sub-synchronous component with the inner and outer film
    eccentricities of one bearing both above ``ti_eps`` (window mean) and, when the ring position
    is recorded, the inner film (journal - ring) and outer film (ring - bore) whirling at one
    frequency (dominant peaks within 2 bins).
@@ -365,7 +365,7 @@ def _speed_at(run: RunData, t) -> float:
 
 def _label_inner_segments(cl, members, amp, best, opt):
     """Sub1 and Sub2 are different limit cycles, reached by a bifurcation in which the whirl jumps
-    from the conical to the translational mode (seed 002 sec. 1, step III), and so to another
+    from the conical to the translational mode ([Schweizer] sec. 1, step III), and so to another
     frequency.  The inner-whirl windows are therefore cut into segments where the frequency jumps
     by more than ``jump_rel`` (and one bin) from one window to the next; segments shorter than
     ``min_windows`` join the one before.  Each segment takes the mode that the amplitude-weighted

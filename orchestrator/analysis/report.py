@@ -33,9 +33,9 @@ _FIGURES = (
     ("waterfall_", "Waterfall (3-D and top view) with the 1x and 0.5x order lines"),
     ("eccentricities", "Film eccentricities against shaft speed (classified ranges shaded)"),
     ("ring_speed_ratios", "Ring speed ratios"),
-    ("omega_eff", "Effective hydrodynamic angular velocities of the films (seed 002 eq. A.9)"),
+    ("omega_eff", "Effective hydrodynamic angular velocities of the films ([Schweizer] eq. A.9)"),
     ("orbits", "Journal orbits relative to the housing around the middle of each range"),
-    ("force_spectra", "Bearing force spectra (seed 000 Fig. 5)"),
+    ("force_spectra", "Bearing force spectra ([RotorNoise] Fig. 5)"),
     ("campbell", "Campbell diagram of the rotor (rotor file's linear bearings) with the measured "
                  "sub-synchronous tracks"),
 )
@@ -124,7 +124,7 @@ def build_html(result, info, run, notes, pngs, html_dir) -> str:
 <p>frb-cosim run-up report, written {now}. Classification method and kinds: docs/analysis.md
 (synchronous; Sub1/Sub2 inner-film whirl exciting the conical/translational forward mode near
 0.5 (&omega;<sub>J</sub> + &omega;<sub>R</sub>); Sub3 outer-film whirl near 0.5 &omega;<sub>R</sub>;
-Total Instability: inner and outer whirl at one frequency with eccentricities near 1, seed 002 &sect;3).</p>
+Total Instability: inner and outer whirl at one frequency with eccentricities near 1, [Schweizer] &sect;3).</p>
 <h2>Run</h2>{_info_table(result, info, run)}{note_html}
 <h2>Classification of the run-up</h2>{_ranges_table(result)}
 <h2>Responses</h2><div class="cols">{_responses_table(result["responses"])}</div>

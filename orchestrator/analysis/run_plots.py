@@ -7,7 +7,7 @@
   time and against shaft speed;
 * ``ring_speed_ratios.png``: ring speed / journal speed against shaft speed;
 * ``waterfall.png``: spectrum cascade (top view) of the first probe's x displacement, frequency
-  against shaft speed, with the 1x and 0.5x order lines (seed 002 Fig. 7 style).
+  against shaft speed, with the 1x and 0.5x order lines ([Schweizer] Fig. 7 style).
 
 Which channel is which comes from the results metadata (bearing -> rotor station) and channel
 names; a plot whose channels were not recorded is skipped.

@@ -1,6 +1,6 @@
 """Linear stability of a rotor in floating ring (or plain) bearings against speed.
 
-Seed 003 §3.3 (Fig. 4-5): at every shaft speed Omega the bearings are linearized about their
+[Bin] §3.3 (Fig. 4-5): at every shaft speed Omega the bearings are linearized about their
 static equilibrium and the eigenvalues of the whole system give damped frequencies and
 logarithmic decrements.  Here:
 
@@ -351,7 +351,7 @@ def stability_map(definition: RotorDefinition, bearing_parameters: dict, speeds,
 
 
 def plot_stability_map(smap: StabilityMap, path, n_modes: int | None = None) -> None:
-    """Log decrement (seed 003 Fig. 4) and damped frequency (Fig. 5) of the first modes."""
+    """Log decrement ([Bin] Fig. 4) and damped frequency (Fig. 5) of the first modes."""
     import matplotlib
 
     matplotlib.use("Agg")

@@ -1,4 +1,4 @@
-"""``frb-cosim analyze`` and ``frb-cosim report`` (issue 6).
+"""``frb-cosim analyze`` and ``frb-cosim report``.
 
 ``frb-cosim analyze RESULTS_DIR [--json FILE] [--plots] [--channel CH ...] [--orbit-time T ...]
 [--window S] [--rel-threshold X] [--ti-eps E]`` classifies the run-up (orchestrator.analysis.runup), writes

@@ -9,7 +9,7 @@ cores) or on the existing cluster whose scheduler is at ADDRESS (docs/cluster.md
 Exit code 0 when every run completed, 1 when some failed (they are recorded), 130 interrupted.
 
 ``frb-cosim study-analyze STUDY_OUT [--responses R ...] [--response-scaling range|std|none]
-[--degree auto|linear|quadratic] [--no-plots]`` (re)computes the sensitivity (seed 001 App.
+[--degree auto|linear|quadratic] [--no-plots]`` (re)computes the sensitivity ([Koutsovasilis] App.
 A.1), response surfaces and self-organizing map of a study directory into ``STUDY_OUT/analysis/``.
 """
 from __future__ import annotations
@@ -42,8 +42,8 @@ def register(subparsers) -> None:
 
     a = subparsers.add_parser(
         "study-analyze", help="sensitivity, response surfaces and SOM of a study directory",
-        description="Redundancy-analysis sensitivity (seed 001 App. A.1), quadratic response surfaces and a "
-                    "self-organizing map (seed 001 App. A.2) of the completed runs of a study; JSON and PNG "
+        description="Redundancy-analysis sensitivity ([Koutsovasilis] App. A.1), quadratic response surfaces and a "
+                    "self-organizing map ([Koutsovasilis] App. A.2) of the completed runs of a study; JSON and PNG "
                     "files in STUDY_OUT/analysis/.")
     a.add_argument("study_out", help="study output directory (with study.parquet)")
     a.add_argument("--responses", nargs="+", default=None, metavar="R",

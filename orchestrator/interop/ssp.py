@@ -48,6 +48,8 @@ try:  # Python 3.11+
 except ModuleNotFoundError:  # pragma: no cover - Python 3.10
     import tomli as tomllib  # type: ignore
 
+from orchestrator.cosim.toml_writer import key as toml_key
+from orchestrator.cosim.toml_writer import value as _toml_value
 from orchestrator.cosim.system_file import SystemDefinition, load_system_file, load_system_text
 
 NS = {
@@ -69,7 +71,6 @@ FMU_TYPE = "application/x-fmu-sharedlibrary"
 SSV_TYPE = "application/x-ssp-parameter-set"
 #: Base-unit exponents of ssc:BaseUnit (FMI 2.0 and SSP 1.0 share them).
 BASE_UNITS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
-_BARE_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
 
 
 def _q(prefix: str, tag: str) -> str:
@@ -616,31 +617,9 @@ def read_ssp(path) -> SspSystem:
 
 # ============================================================================= TOML writing
 
-def _toml_key(k: str) -> str:
-    return ".".join(p if _BARE_KEY.match(p) else json.dumps(p) for p in k.split(".")) \
-        if all(k.split(".")) else json.dumps(k)
-
-
-def _toml_value(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        if not math.isfinite(v):
-            raise ValueError(f"{v!r} cannot be written to a system file")
-        return repr(v)
-    if isinstance(v, str):
-        return json.dumps(v)  # JSON string escapes are valid TOML basic-string escapes
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    if isinstance(v, dict):
-        return "{" + ", ".join(f"{_toml_key_part(k)} = {_toml_value(x)}" for k, x in v.items()) + "}"
-    raise ValueError(f"cannot write {type(v).__name__} {v!r} to TOML")
-
-
-def _toml_key_part(k: str) -> str:
-    return k if _BARE_KEY.match(k) else json.dumps(k)
+def _value(v) -> str:
+    """A TOML value of a system file: NaN and infinities are refused."""
+    return _toml_value(v, finite=True)
 
 
 def toml_text(tables: dict, prefix: str = "") -> str:
@@ -651,25 +630,25 @@ def toml_text(tables: dict, prefix: str = "") -> str:
     if prefix and (scalars or not subs):
         lines.append(f"[{prefix}]")
     for k, v in scalars.items():
-        lines.append(f"{_toml_key_part(k)} = {_toml_value(v)}")
+        lines.append(f"{toml_key(k)} = {_value(v)}")
     if lines:
         lines.append("")
     for k, v in subs.items():
-        lines.append(toml_text(v, f"{prefix}.{_toml_key_part(k)}" if prefix else _toml_key_part(k)))
+        lines.append(toml_text(v, f"{prefix}.{toml_key(k)}" if prefix else toml_key(k)))
     return "\n".join(lines)
 
 
 # ============================================================================= import
 
 def _component_toml(name, fmu, params, station, rotor, housing) -> list:
-    lines = [f"[components.{name}]", f"fmu = {_toml_value(fmu)}"]
+    lines = [f"[components.{name}]", f"fmu = {_value(fmu)}"]
     for key, val in (("station", station), ("rotor", rotor), ("housing", housing)):
         if val is not None:
-            lines.append(f"{key} = {_toml_value(val)}")
+            lines.append(f"{key} = {_value(val)}")
     if params:
         lines.append(f"[components.{name}.parameters]")
         # quoted keys: FMU names are flat (a bare dotted key would do too, but not for every name)
-        lines += [f"{json.dumps(k)} = {_toml_value(v)}" for k, v in params.items()]
+        lines += [f"{json.dumps(k)} = {_value(v)}" for k, v in params.items()]
     lines.append("")
     return lines
 
@@ -773,7 +752,7 @@ def import_ssp(path, out, *, fmu_dir=None) -> Path:
     def render(with_stations: bool, explicit: list) -> str:
         lines = []
         if ssp.title:
-            lines.append(f"title = {_toml_value(ssp.title)}")
+            lines.append(f"title = {_value(ssp.title)}")
         lines.append(f"# imported from {ssp.source_path.name} by frb-cosim ssp-import")
         if ssp.macro_step is None:
             lines.append("# the SSP gives no macro step: [simulation] macro_step is the default")
@@ -788,8 +767,8 @@ def import_ssp(path, out, *, fmu_dir=None) -> Path:
             lines += _component_toml(rename[c.name], _relpath(fmu_paths[c.name], out_dir), c.parameters,
                                      st, rotor, housing)
         for se, sc, ee, ec in explicit:
-            lines += ["[[connection]]", f"from = {_toml_value(rename[se] + '.' + sc)}",
-                      f"to = {_toml_value(rename[ee] + '.' + ec)}", ""]
+            lines += ["[[connection]]", f"from = {_value(rename[se] + '.' + sc)}",
+                      f"to = {_value(rename[ee] + '.' + ec)}", ""]
         lines.append(toml_text({"simulation": sim}))
         lines.append(toml_text(tables))
         return "\n".join(lines)

@@ -1,8 +1,8 @@
 """Analysis of a finished (or partly finished) study directory: sensitivity, response surfaces, SOM.
 
 :func:`analyze_study` reads ``STUDY_OUT/study.parquet`` and ``study.json`` and writes into
-``STUDY_OUT/analysis/``: ``sensitivity.json`` (seed 001 App. A.1, orchestrator.study.sensitivity),
-``response_surfaces.json`` (orchestrator.study.response_surface), ``som.json`` (seed 001 App. A.2,
+``STUDY_OUT/analysis/``: ``sensitivity.json`` ([Koutsovasilis] App. A.1, orchestrator.study.sensitivity),
+``response_surfaces.json`` (orchestrator.study.response_surface), ``som.json`` ([Koutsovasilis] App. A.2,
 orchestrator.study.som) and the plots of orchestrator.study.plots. A part that cannot be computed
 (too few completed runs for the number of variables, ...) is reported in the returned ``errors``
 and the others are still written.
@@ -85,7 +85,7 @@ def format_sensitivity(sens: dict) -> str:
     """The percentages as a small table, largest first."""
     rows = sorted(sens["percent"].items(), key=lambda kv: -kv[1])
     w = max(len(k) for k, _ in rows)
-    lines = [f"sensitivity (seed 001 App. A.1, {sens['n_runs']} runs, responses scaled by "
+    lines = [f"sensitivity ([Koutsovasilis] App. A.1, {sens['n_runs']} runs, responses scaled by "
              f"{sens['response_scaling']}):"]
     lines += [f"  {k:<{w}}  {v:5.1f} %" for k, v in rows]
     if sens.get("dropped_responses"):

@@ -1,12 +1,12 @@
 """Plots of a study analysis (PNG, matplotlib Agg).
 
-* ``sensitivity.png``: the redundancy-analysis sensitivity in percent per variable (seed 001
+* ``sensitivity.png``: the redundancy-analysis sensitivity in percent per variable ([Koutsovasilis]
   Fig. 3 and 5), next to the per-response shares |b_ij| / sum_k |b_ik| as a heat map;
 * ``response_surface_<response>.png``: the fitted surface over the two most influential
   variables (the others at the middle of their range), the runs on it, and fitted against
-  simulated values with R^2 and Q^2 (seed 001 Fig. 4);
+  simulated values with R^2 and Q^2 ([Koutsovasilis] Fig. 4);
 * ``som_component_planes.png``: the component plane of every parameter and response and the
-  U-matrix of the self-organizing map, runs marked at their best matching units (seed 001 Fig. 6).
+  U-matrix of the self-organizing map, runs marked at their best matching units ([Koutsovasilis] Fig. 6).
 """
 from __future__ import annotations
 
@@ -54,7 +54,7 @@ def sensitivity_plot(sens: dict, path, title: str = "") -> Path:
     ax.invert_yaxis()
     ax.set_xlabel("sensitivity over all responses [%]")
     ax.set_xlim(0, max(pct + [1.0]) * 1.2)
-    ax.set_title(f"redundancy analysis (seed 001 A.1), {sens['n_runs']} runs", fontsize=9)
+    ax.set_title(f"redundancy analysis ([Koutsovasilis] A.1), {sens['n_runs']} runs", fontsize=9)
     ax = axes[1]
     M = np.array([[sens["percent_by_response"][r][n] for r in resp] for n in names])
     im = ax.imshow(M, aspect="auto", cmap="viridis", vmin=0, vmax=100)
@@ -161,6 +161,6 @@ def som_plot(result: dict, path, title: str = "") -> Path:
     for k in range(n, nrow * ncol):
         axes[k // ncol][k % ncol].axis("off")
     fig.suptitle((title + ": " if title else "") + f"SOM component planes ({result['shape'][0]} x "
-                 f"{result['shape'][1]} units, {result['n_runs']} runs; seed 001 A.2)", fontsize=9)
+                 f"{result['shape'][1]} units, {result['n_runs']} runs; [Koutsovasilis] A.2)", fontsize=9)
     fig.tight_layout()
     return _save(fig, Path(path), plt)

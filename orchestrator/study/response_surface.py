@@ -1,4 +1,4 @@
-"""Quadratic least-squares response surfaces over the normalized study variables (seed 001 §2.1,
+"""Quadratic least-squares response surfaces over the normalized study variables ([Koutsovasilis] §2.1,
 response surface methodology).
 
 For each response r and normalized variables v in [0, 1]^m the model is

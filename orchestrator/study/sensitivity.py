@@ -1,4 +1,4 @@
-"""Sensitivity of a set of responses to the study's variables: redundancy analysis (seed 001 App. A.1).
+"""Sensitivity of a set of responses to the study's variables: redundancy analysis ([Koutsovasilis] App. A.1).
 
 With p runs, m variables and n responses:
 
@@ -78,7 +78,7 @@ def scale_responses(r: np.ndarray, scaling: str = "range") -> tuple[np.ndarray, 
 
 def redundancy_sensitivity(v: np.ndarray, r: np.ndarray, variables=None, responses=None,
                            response_scaling: str = "range") -> dict:
-    """Seed 001 App. A.1 on normalized variables ``v`` (p x m) and responses ``r`` (p x n).
+    """[Koutsovasilis] App. A.1 on normalized variables ``v`` (p x m) and responses ``r`` (p x n).
 
     Returns a dict: ``variables``, ``responses`` (kept), ``dropped_responses`` (constant ones),
     ``percent`` {variable: 100 G_j / sum G}, ``G`` {variable: G_j} (eq. 5), ``B`` {variable:
@@ -115,7 +115,7 @@ def redundancy_sensitivity(v: np.ndarray, r: np.ndarray, variables=None, respons
     by_resp = {resp: {var: float(100 * absB[j, i] / col[i]) if col[i] > 0 else 0.0 for j, var in enumerate(variables)}
                for i, resp in enumerate(kept)}
     return {
-        "method": "redundancy analysis, seed 001 App. A.1 eq. (3)-(5)",
+        "method": "redundancy analysis, [Koutsovasilis] App. A.1 eq. (3)-(5)",
         "response_scaling": response_scaling,
         "n_runs": int(p),
         "variables": variables,

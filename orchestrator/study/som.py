@@ -1,4 +1,4 @@
-"""Self-organizing map of a study (seed 001 App. A.2), trained with MiniSom.
+"""Self-organizing map of a study ([Koutsovasilis] App. A.2), trained with MiniSom.
 
 Each run is one input vector x of its normalized parameters and responses (each in [0, 1]: the
 parameters over their study bounds, the responses over the runs), so that no unit dominates the
@@ -10,7 +10,7 @@ distance ||x - m_c|| (eq. 6), and every unit moves toward x by m_i += alpha(t) h
 rate and radius that decrease with t (MiniSom's asymptotic decay, a / (1 + t / (T/2))).
 
 The component plane of a variable is its weight over the map, scaled back to its physical values:
-cells where a response is low show which parameter values go with it (seed 001 Fig. 6).
+cells where a response is low show which parameter values go with it ([Koutsovasilis] Fig. 6).
 """
 from __future__ import annotations
 
@@ -79,7 +79,7 @@ def study_som(df, meta, responses=None, *, seed: int = 0, shape=None, n_iter=Non
 
 
 def som_json(result: dict) -> dict:
-    return {"method": "self-organizing map, seed 001 App. A.2 eq. (6)-(8) (MiniSom, sequential training, "
+    return {"method": "self-organizing map, [Koutsovasilis] App. A.2 eq. (6)-(8) (MiniSom, sequential training, "
                       "Gaussian neighbourhood)",
             "shape": list(result["shape"]), "parameters": result["parameters"], "responses": result["responses"],
             "quantization_error": result["quantization_error"], "topographic_error": result["topographic_error"],

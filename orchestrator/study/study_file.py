@@ -111,7 +111,7 @@ class ParameterSpec:
         return min(vals), max(vals)
 
     def normalize(self, values):
-        """Values -> [0, 1] over :meth:`bounds` (in log space for ``scale = "log"``); seed 001
+        """Values -> [0, 1] over :meth:`bounds` (in log space for ``scale = "log"``); [Koutsovasilis]
         App. A.1 regresses on normalized variables."""
         import numpy as np
 

@@ -1,4 +1,4 @@
-"""The bearing FMU loaded from C (issue 8 "Non-Python hosts"), as Simulink, Dymola or GT-SUITE do.
+"""The bearing FMU loaded from C, as Simulink, Dymola or GT-SUITE do.
 
 tests/c_host/fmu_host.c is compiled with the system ``cc`` (skipped without one) and run in a
 clean environment with only what docs/third_party_hosts.md says a target machine needs:
