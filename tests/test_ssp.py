@@ -42,7 +42,8 @@ from fmpy.ssp.ssd import read_ssd  # noqa: E402
 
 from orchestrator.cosim.master import resolve_fmu_paths, run_system  # noqa: E402
 from orchestrator.cosim.results import load_results  # noqa: E402
-from orchestrator.interop.ssp import export_ssp, fmpy_parameter_set, import_ssp, read_ssp  # noqa: E402
+from orchestrator.interop.ssp import export_ssp  # noqa: E402
+from orchestrator.interop.ssp_import import fmpy_parameter_set, import_ssp, read_ssp  # noqa: E402
 from orchestrator.cosim.system_file import load_system_file, load_system_text  # noqa: E402
 
 SYSTEM = """

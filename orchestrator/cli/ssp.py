@@ -3,7 +3,7 @@
 ``frb-cosim ssp-export [SYSTEM_FILE] --out FILE.ssp [--fmu-dir DIR]`` builds the built-in FMUs
 the system needs (as ``frb-cosim run`` does) and writes an SSP archive: SystemStructure.ssd with
 every connection after the automatic station/housing wiring, the FMUs under resources/ and one
-.ssv parameter set per component (see orchestrator/interop/ssp.py and docs/third_party_hosts.md).
+.ssv parameter set per component (see orchestrator/interop/ssp.py, ssp_import.py and docs/third_party_hosts.md).
 Without SYSTEM_FILE it exports the default turbocharger run-up.
 
 ``frb-cosim ssp-import FILE.ssp|FILE.ssd --out SYSTEM.toml [--fmu-dir DIR]`` writes a system
@@ -48,7 +48,7 @@ def cmd_export(args) -> int:
 
 
 def cmd_import(args) -> int:
-    from orchestrator.interop.ssp import import_ssp
+    from orchestrator.interop.ssp_import import import_ssp
 
     print(import_ssp(args.ssp_file, args.out, fmu_dir=args.fmu_dir))
     return 0
