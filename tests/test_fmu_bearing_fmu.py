@@ -168,8 +168,8 @@ def test_fmu_ships_its_code_under_unique_names(bearing_fmu, md):
     pkg = info["primary_package"]
     assert pkg.startswith("frb_fmu_bearing_") and info["content_hash"] in pkg
     assert info["slave_module"].startswith("FloatingRingBearing_") and info["content_hash"] in info["slave_module"]
-    for f in ("_fmu_support.py", "bearing_core.py", "ring/kernels.py", "film/global_forces.py", "fmu_interface.py",
-              "fmu_slave.py"):
+    for f in ("_fmu_support.py", "_fmu_declaration.py", "_fmu_state.py", "bearing_core.py", "ring/kernels.py",
+              "film/global_forces.py", "fmu_interface.py", "fmu_slave.py"):
         assert f"resources/{pkg}/{f}" in names
     assert any(n.startswith(f"resources/{pkg}/data/") and n.endswith(".npz") for n in names)  # the film table
     assert not any("__pycache__" in n or n.endswith((".nbi", ".nbc")) for n in names)

@@ -30,6 +30,8 @@ from orchestrator.fmi import pythonfmu_exit_fix, slave_support
 from orchestrator.fmi.slave_support import BUILD_INFO_FILE, Variable, as_variables, check_declaration, units_used
 
 SUPPORT_SOURCE = Path(slave_support.__file__)
+#: the support module's helpers, vendored beside it: {file name inside the FMU: source}
+SUPPORT_HELPERS = {vendored: SUPPORT_SOURCE.with_name(name + ".py") for name, vendored in slave_support.HELPERS.items()}
 #: the mend of PythonFMU's linux64 binary applied to every build (see pythonfmu_exit_fix.py)
 EXIT_FIX_SOURCE = Path(pythonfmu_exit_fix.__file__)
 #: The bootstrap every slave script starts with (see slave_header.py).
@@ -94,6 +96,8 @@ def content_hash(
     add("builder", Path(__file__).read_bytes())
     add("exit_fix", EXIT_FIX_SOURCE.read_bytes())
     add("support", SUPPORT_SOURCE.read_bytes())
+    for vendored, source in sorted(SUPPORT_HELPERS.items()):
+        add(f"support/{vendored}", source.read_bytes())
     add("adapter", str(slave_adapter).encode())
     add("header", HEADER_SOURCE.read_bytes())
     for pkg in core_packages:
@@ -446,6 +450,8 @@ def build_fmu(
         for p, n in zip(pkgs, names):
             shutil.copytree(p, stage / n, ignore=_IGNORE)
             shutil.copy2(SUPPORT_SOURCE, stage / n / "_fmu_support.py")
+            for vendored, source in SUPPORT_HELPERS.items():
+                shutil.copy2(source, stage / n / vendored)
         (stage / BUILD_INFO_FILE).write_text(json.dumps(info, indent=2, sort_keys=True), encoding="utf-8")
         for name, p in extras.items():
             shutil.copy2(p, stage / name)

@@ -1,8 +1,10 @@
-"""Slave-side FMU support: variable declarations, units, a safe pythonfmu slave base class.
+"""Slave-side FMU support: a safe pythonfmu slave base class and the import of the vendored core.
 
-This module is copied *into* every FMU built by :func:`orchestrator.fmi.build_fmu`,
-as ``<vendored core package>/_fmu_support.py``. It therefore depends on the standard library
-and pythonfmu only, uses no relative or project imports, and must stay importable on its own.
+This module is copied *into* every FMU built by :func:`orchestrator.fmi.build_fmu`, as
+``<vendored core package>/_fmu_support.py``, with its two helpers :mod:`.declaration`
+(``_fmu_declaration.py``) and :mod:`.state_codec` (``_fmu_state.py``) beside it. It depends on
+the standard library and pythonfmu only, uses no project imports, and loads the helpers from its
+own folder (:func:`_helper`), so it stays importable on its own.
 
 What lives here
 ---------------
@@ -37,17 +39,44 @@ import shutil
 import sys
 import tempfile
 import traceback
-from dataclasses import dataclass
-from typing import Any, Callable, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple
+from typing import Any, Dict, List, Optional, Sequence
 
 try:  # pythonfmu is always present inside an FMU (its builder ships a copy in resources/)
     from pythonfmu import Fmi2Slave
-    from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variability
-    from pythonfmu.variables import Boolean, Integer, Real, String
+    from pythonfmu.enums import Fmi2Status
 except ImportError:  # pragma: no cover - declarations stay usable without pythonfmu
     Fmi2Slave = object  # type: ignore[assignment,misc]
-    Fmi2Causality = Fmi2Initial = Fmi2Status = Fmi2Variability = None  # type: ignore[assignment]
-    Boolean = Integer = Real = String = None  # type: ignore[assignment]
+    Fmi2Status = None  # type: ignore[assignment]
+
+#: the helper modules, by their name in this package and their file name inside an FMU
+HELPERS = {"declaration": "_fmu_declaration.py", "state_codec": "_fmu_state.py"}
+
+
+def _helper(name: str):
+    """Helper module ``name`` of :data:`HELPERS`: ``orchestrator.fmi.<name>`` in the repository,
+    the vendored file beside this one inside an FMU (as a submodule of the vendored package once
+    that is imported, else loaded from the file under a name of its own)."""
+    if __package__ == "orchestrator.fmi":
+        return importlib.import_module(f"{__package__}.{name}")
+    stem = HELPERS[name][:-3]
+    if __package__:
+        return importlib.import_module(f"{__package__}.{stem}")
+    unique = f"{__name__}.{stem}"
+    if unique not in sys.modules:
+        spec = importlib.util.spec_from_file_location(unique, os.path.join(os.path.dirname(__file__), HELPERS[name]))
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[unique] = module
+        spec.loader.exec_module(module)
+    return sys.modules[unique]
+
+
+_declaration = _helper("declaration")
+_state_codec = _helper("state_codec")
+UNITS, Unit, Variable = _declaration.UNITS, _declaration.Unit, _declaration.Variable
+as_variables, check_declaration = _declaration.as_variables, _declaration.check_declaration
+register_variables, units_used = _declaration.register_variables, _declaration.units_used
+StateFormatError = _state_codec.StateFormatError
+encode_state, decode_state = _state_codec.encode_state, _state_codec.decode_state
 
 #: Name of the JSON file the build writes into resources/ (model identifier, vendored names,
 #: content hash and FMU-specific build options such as the rotor's station names).
@@ -57,190 +86,6 @@ BUILD_INFO_FILE = "frb_build_info.json"
 CACHE_ENV = "FRB_COSIM_FMU_CACHE"
 #: Set to "1" to skip the stable cache and import the core from resources/ directly.
 NO_CACHE_ENV = "FRB_COSIM_FMU_NO_CACHE"
-
-# --------------------------------------------------------------------------------------------
-# Units
-# --------------------------------------------------------------------------------------------
-
-_TWO_PI = 2.0 * math.pi
-
-
-@dataclass(frozen=True)
-class Unit:
-    """One FMI 2.0 ``<Unit>``: SI base-unit exponents plus optional display units.
-
-    ``display_units`` maps a display unit name to ``(factor, offset)`` with
-    ``display_value = factor * value + offset`` (FMI 2.0, section 2.2.2).
-    """
-
-    name: str
-    base: Tuple[Tuple[str, int], ...] = ()
-    display_units: Tuple[Tuple[str, float, float], ...] = ()
-    label: str = ""
-
-
-#: Every unit an FMU of this project may use, keyed by its name (Modelica unit syntax).
-UNITS: Dict[str, Unit] = {
-    u.name: u
-    for u in (
-        Unit("1", (), (), "dimensionless"),
-        Unit("m", (("m", 1),), (("mm", 1e3, 0.0), ("um", 1e6, 0.0)), "length"),
-        Unit("m/s", (("m", 1), ("s", -1)), (("mm/s", 1e3, 0.0),), "velocity"),
-        Unit("m/s2", (("m", 1), ("s", -2)), (), "acceleration"),
-        Unit("s", (("s", 1),), (("ms", 1e3, 0.0), ("us", 1e6, 0.0)), "time"),
-        Unit("kg", (("kg", 1),), (("g", 1e3, 0.0),), "mass"),
-        Unit("kg.m2", (("kg", 1), ("m", 2)), (), "moment of inertia"),
-        Unit("kg.m", (("kg", 1), ("m", 1)), (("g.mm", 1e6, 0.0),), "unbalance"),
-        Unit("N", (("kg", 1), ("m", 1), ("s", -2)), (), "force"),
-        Unit("N.s", (("kg", 1), ("m", 1), ("s", -1)), (), "impulse"),
-        Unit("N.m", (("kg", 1), ("m", 2), ("s", -2)), (), "torque"),
-        Unit("J", (("kg", 1), ("m", 2), ("s", -2)), (), "energy"),
-        Unit("1/s", (("s", -1),), (), "rate"),
-        Unit("N/m", (("kg", 1), ("s", -2)), (("N/mm", 1e-3, 0.0),), "stiffness"),
-        Unit("N.s/m", (("kg", 1), ("s", -1)), (), "damping"),
-        Unit("rad", (("rad", 1),), (("deg", 180.0 / math.pi, 0.0),), "angle"),
-        Unit("rad/s", (("rad", 1), ("s", -1)), (("rpm", 60.0 / _TWO_PI, 0.0),), "angular velocity"),
-        Unit("rad/s2", (("rad", 1), ("s", -2)), (), "angular acceleration"),
-        Unit("Pa", (("kg", 1), ("m", -1), ("s", -2)), (("bar", 1e-5, 0.0),), "pressure"),
-        Unit("Pa.s", (("kg", 1), ("m", -1), ("s", -1)), (("mPa.s", 1e3, 0.0),), "dynamic viscosity"),
-        Unit("K", (("K", 1),), (("degC", 1.0, -273.15),), "temperature"),
-        Unit("W", (("kg", 1), ("m", 2), ("s", -3)), (), "power"),
-    )
-}
-
-# --------------------------------------------------------------------------------------------
-# Declarations
-# --------------------------------------------------------------------------------------------
-
-CAUSALITIES = ("parameter", "calculatedParameter", "input", "output", "local")
-VARIABILITIES = ("constant", "fixed", "tunable", "discrete", "continuous")
-TYPES = ("Real", "Integer", "Boolean", "String")
-INITIALS = ("exact", "approx", "calculated")
-
-
-@dataclass(frozen=True)
-class Variable:
-    """The single declaration of one FMU variable.
-
-    ``initial`` defaults to ``"exact"`` for outputs (so that ``fmpy validate`` finds the
-    ModelStructure consistent), and is left to the FMI default otherwise. Real variables need a
-    ``unit`` from :data:`UNITS`; ``display_unit`` must be one of that unit's display units.
-    """
-
-    name: str
-    causality: str
-    variability: str
-    type: str
-    unit: Optional[str]
-    start: Any
-    description: str
-    initial: Optional[str] = None
-    display_unit: Optional[str] = None
-
-    def __post_init__(self) -> None:
-        where = f"variable {self.name!r}"
-        if not self.name or not isinstance(self.name, str):
-            raise ValueError("variable name must be a non-empty string")
-        if self.causality not in CAUSALITIES:
-            raise ValueError(f"{where}: causality {self.causality!r} not in {CAUSALITIES}")
-        if self.variability not in VARIABILITIES:
-            raise ValueError(f"{where}: variability {self.variability!r} not in {VARIABILITIES}")
-        if self.type not in TYPES:
-            raise ValueError(f"{where}: type {self.type!r} not in {TYPES}")
-        if self.initial is None and self.causality == "output":
-            object.__setattr__(self, "initial", "exact")
-        if self.initial is not None and self.initial not in INITIALS:
-            raise ValueError(f"{where}: initial {self.initial!r} not in {INITIALS}")
-        if self.type != "Real" and self.variability == "continuous":
-            raise ValueError(f"{where}: {self.type} variables must not be continuous (use discrete)")
-        if self.causality in ("parameter", "calculatedParameter") and self.variability not in ("fixed", "tunable"):
-            raise ValueError(f"{where}: a parameter must be fixed or tunable")
-        if self.type == "Real":
-            if self.unit not in UNITS:
-                raise ValueError(f"{where}: Real needs a unit from UNITS, got {self.unit!r}")
-            if self.display_unit is not None and self.display_unit not in {d[0] for d in UNITS[self.unit].display_units}:
-                raise ValueError(f"{where}: display unit {self.display_unit!r} is not defined for {self.unit!r}")
-            if not isinstance(self.start, (int, float)) or isinstance(self.start, bool) or not math.isfinite(self.start):
-                raise ValueError(f"{where}: Real start must be a finite number, got {self.start!r}")
-            object.__setattr__(self, "start", float(self.start))
-        else:
-            if self.unit is not None or self.display_unit is not None:
-                raise ValueError(f"{where}: FMI 2.0 allows units on Real variables only")
-            expected = {"Integer": int, "Boolean": bool, "String": str}[self.type]
-            if not isinstance(self.start, expected) or (self.type == "Integer" and isinstance(self.start, bool)):
-                raise ValueError(f"{where}: {self.type} start must be {expected.__name__}, got {self.start!r}")
-        if not self.description:
-            raise ValueError(f"{where}: a description is required")
-
-
-def as_variables(declaration: Iterable[Any]) -> List[Variable]:
-    """An FMU's declaration as checked :class:`Variable` objects. Each FMU package declares its
-    variables as plain data (dicts with the field names of :class:`Variable`, see
-    ``fmu_bearing/fmu_interface.py``) so that it imports nothing from the export machinery."""
-    out = []
-    for v in declaration:
-        if isinstance(v, Variable):
-            out.append(v)
-        elif isinstance(v, Mapping):
-            out.append(Variable(**v))
-        else:
-            raise TypeError(f"a variable declaration must be a mapping or a Variable, got {v!r}")
-    return out
-
-
-def check_declaration(variables: Sequence[Variable]) -> None:
-    """Raise ValueError if names repeat (all else is checked per variable)."""
-    seen = set()
-    for v in variables:
-        if v.name in seen:
-            raise ValueError(f"variable {v.name!r} declared twice")
-        seen.add(v.name)
-
-
-def units_used(variables: Iterable[Variable]) -> List[Unit]:
-    """The :class:`Unit` objects the given variables refer to, in first-use order."""
-    out: List[Unit] = []
-    for v in variables:
-        if v.unit is not None and UNITS[v.unit] not in out:
-            out.append(UNITS[v.unit])
-    return out
-
-
-def _enum(enum_cls, name):
-    return None if name is None else getattr(enum_cls, name)
-
-
-def register_variables(
-    slave,
-    variables: Sequence[Variable],
-    getter: Callable[[int], Callable[[], Any]],
-    setter: Callable[[int], Callable[[Any], None]],
-) -> Dict[str, int]:
-    """Register ``variables`` on a pythonfmu ``Fmi2Slave`` in declaration order.
-
-    ``getter(i)`` / ``setter(i)`` return the accessor functions of the i-th variable. The value
-    reference pythonfmu assigns is the registration index; the mapping name -> value reference
-    is returned. Nested attribute lookup for dotted names is not used.
-    """
-    check_declaration(variables)
-    kinds = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
-    refs: Dict[str, int] = {}
-    base = len(slave.vars)
-    for i, v in enumerate(variables):
-        sv = kinds[v.type](
-            v.name,
-            start=v.start,
-            causality=_enum(Fmi2Causality, v.causality),
-            variability=_enum(Fmi2Variability, v.variability),
-            initial=_enum(Fmi2Initial, v.initial),
-            description=v.description,
-            getter=getter(base + i),
-            setter=None if v.variability == "constant" else setter(base + i),
-        )
-        slave.register_variable(sv, nested=False)
-        refs[v.name] = sv.value_reference
-    return refs
-
 
 # --------------------------------------------------------------------------------------------
 # Vendored core import through a stable cache directory
@@ -358,212 +203,6 @@ def bootstrap(resources: str):
     support = importlib.import_module(package + "._fmu_support")
     info = dict(info, imported_from=where)
     return support, core, info
-
-
-
-# --------------------------------------------------------------------------------------------
-# FMU state bytes: a format that cannot run code
-# --------------------------------------------------------------------------------------------
-#
-# fmi2DeSerializeFMUstate hands the FMU bytes from outside (a file, a network, another tool), so
-# they are data, never code: no pickle. Layout (all integers little-endian):
-#
-#   8 bytes  magic b"FRBSTAT\0"
-#   4 bytes  format version (uint32, STATE_VERSION)
-#   8 bytes  header length H (uint64)
-#   8 bytes  data length D (uint64)
-#   H bytes  header: UTF-8 JSON, the tree of the state (see _encode_node)
-#   D bytes  data: the raw little-endian buffers of the arrays and byte strings, back to back
-#
-# The total must be exactly 28 + H + D bytes. Header nodes are {"t": tag, ...}: "n" None,
-# "b" bool, "i" int, "f" float (as float.hex, so NaN/inf and every bit survive), "c" complex,
-# "s" str, "l" list, "u" tuple, "d" dict (keys and values as node lists), "y" bytes and "a" a
-# numpy array (dtype from a whitelist, shape, offset and length into the data); a numpy scalar is
-# a 0-d array with "scalar": true. Every offset, length, shape, nesting depth and count is
-# checked before anything is allocated; anything else is a StateFormatError.
-
-STATE_MAGIC = b"FRBSTAT\0"
-STATE_VERSION = 1
-_STATE_PREFIX = 28
-#: dtypes a state may hold (little-endian only; no object or structured dtypes)
-STATE_DTYPES = ("|b1", "|i1", "|u1", "<i2", "<u2", "<i4", "<u4", "<i8", "<u8", "<f4", "<f8", "<c8", "<c16")
-STATE_MAX_DEPTH = 32
-STATE_MAX_NODES = 1_000_000
-STATE_MAX_HEADER = 64 * 2 ** 20
-
-
-class StateFormatError(ValueError):
-    """Serialized FMU state bytes that are not a valid state of this format."""
-
-
-def _np():
-    import numpy as np  # lazily: numpy is only needed when a state holds arrays
-
-    return np
-
-
-def _encode_node(obj, data: bytearray, depth: int = 0):
-    if depth > STATE_MAX_DEPTH:
-        raise StateFormatError(f"state nested deeper than {STATE_MAX_DEPTH}")
-    if obj is None:
-        return {"t": "n"}
-    if isinstance(obj, bool):
-        return {"t": "b", "v": obj}
-    if isinstance(obj, int) and type(obj).__module__ == "builtins":
-        return {"t": "i", "v": str(int(obj))}
-    if isinstance(obj, float) and type(obj) is float:
-        return {"t": "f", "v": obj.hex()}
-    if isinstance(obj, complex) and type(obj) is complex:
-        return {"t": "c", "v": [obj.real.hex(), obj.imag.hex()]}
-    if isinstance(obj, str):
-        return {"t": "s", "v": str(obj)}
-    if isinstance(obj, (bytes, bytearray)):
-        off = len(data)
-        data += bytes(obj)
-        return {"t": "y", "off": off, "len": len(obj)}
-    if isinstance(obj, list):
-        return {"t": "l", "v": [_encode_node(x, data, depth + 1) for x in obj]}
-    if isinstance(obj, tuple):
-        return {"t": "u", "v": [_encode_node(x, data, depth + 1) for x in obj]}
-    if isinstance(obj, dict):
-        return {"t": "d", "k": [_encode_node(k, data, depth + 1) for k in obj],
-                "v": [_encode_node(v, data, depth + 1) for v in obj.values()]}
-    np = _np()
-    if isinstance(obj, (np.ndarray, np.generic)):
-        scalar = isinstance(obj, np.generic)
-        a = np.asarray(obj)
-        dt = a.dtype.newbyteorder("<") if a.dtype.byteorder not in ("|", "<", "=") else a.dtype
-        dt = np.dtype(dt.str.replace("=", "<"))
-        if dt.str not in STATE_DTYPES:
-            raise StateFormatError(f"arrays of dtype {a.dtype} cannot be saved in an FMU state")
-        raw = np.ascontiguousarray(a, dtype=dt).tobytes()
-        off = len(data)
-        data += raw
-        node = {"t": "a", "dtype": dt.str, "shape": list(a.shape), "off": off, "len": len(raw)}
-        if scalar:
-            node["scalar"] = True
-        return node
-    if isinstance(obj, float):  # float subclasses (numpy handled above)
-        return {"t": "f", "v": float(obj).hex()}
-    if isinstance(obj, int):
-        return {"t": "i", "v": str(int(obj))}
-    raise StateFormatError(f"a {type(obj).__name__} cannot be saved in an FMU state")
-
-
-def encode_state(state) -> bytes:
-    """``state`` (None, bool, int, float, complex, str, bytes, numpy arrays and scalars, and
-    lists, tuples and dicts of them) as bytes of the format above."""
-    import struct
-
-    data = bytearray()
-    header = json.dumps(_encode_node(state, data), separators=(",", ":")).encode("utf-8")
-    return b"".join((STATE_MAGIC, struct.pack("<IQQ", STATE_VERSION, len(header), len(data)),
-                     header, bytes(data)))
-
-
-class _Decoder:
-    def __init__(self, data: memoryview):
-        self.data = data
-        self.nodes = 0
-
-    def _span(self, node, what):
-        off, n = node.get("off"), node.get("len")
-        if not (type(off) is int and type(n) is int and 0 <= off and 0 <= n and off + n <= len(self.data)):
-            raise StateFormatError(f"{what}: offset {off!r} / length {n!r} outside the {len(self.data)} data bytes")
-        return off, n
-
-    def node(self, node, depth=0):
-        self.nodes += 1
-        if self.nodes > STATE_MAX_NODES:
-            raise StateFormatError(f"more than {STATE_MAX_NODES} nodes")
-        if depth > STATE_MAX_DEPTH:
-            raise StateFormatError(f"nested deeper than {STATE_MAX_DEPTH}")
-        if not isinstance(node, dict):
-            raise StateFormatError(f"a node must be an object, got {type(node).__name__}")
-        t = node.get("t")
-        v = node.get("v")
-        if t == "n":
-            return None
-        if t == "b" and type(v) is bool:
-            return v
-        if t == "i" and type(v) is str and 0 < len(v) <= 40:
-            try:
-                return int(v)
-            except ValueError:
-                pass
-        if t == "f" and type(v) is str and len(v) <= 40:
-            try:
-                return float.fromhex(v)
-            except ValueError:
-                pass
-        if t == "c" and type(v) is list and len(v) == 2 and all(type(x) is str and len(x) <= 40 for x in v):
-            try:
-                return complex(float.fromhex(v[0]), float.fromhex(v[1]))
-            except ValueError:
-                pass
-        if t == "s" and type(v) is str:
-            return v
-        if t in ("l", "u") and type(v) is list:
-            items = [self.node(x, depth + 1) for x in v]
-            return items if t == "l" else tuple(items)
-        if t == "d" and type(v) is list and type(node.get("k")) is list and len(node["k"]) == len(v):
-            out = {}
-            for k, x in zip(node["k"], v):
-                key = self.node(k, depth + 1)
-                try:
-                    hash(key)
-                except TypeError:
-                    raise StateFormatError("a dict key is not hashable") from None
-                out[key] = self.node(x, depth + 1)
-            return out
-        if t == "y":
-            off, n = self._span(node, "bytes")
-            return bytes(self.data[off:off + n])
-        if t == "a":
-            dtype, shape = node.get("dtype"), node.get("shape")
-            if dtype not in STATE_DTYPES:
-                raise StateFormatError(f"array dtype {dtype!r} is not allowed")
-            if not (type(shape) is list and len(shape) <= 32 and all(type(d) is int and d >= 0 for d in shape)):
-                raise StateFormatError(f"array shape {shape!r} is invalid")
-            off, n = self._span(node, "array")
-            np = _np()
-            dt = np.dtype(dtype)
-            count = 1
-            for d in shape:
-                count *= d
-            if count * dt.itemsize != n:
-                raise StateFormatError(f"array of shape {tuple(shape)} and dtype {dtype} needs "
-                                       f"{count * dt.itemsize} bytes, the state gives {n}")
-            a = np.frombuffer(self.data[off:off + n], dtype=dt, count=count).reshape(shape)
-            a = a.astype(dt.newbyteorder("="), copy=True)  # native order, writable, own memory
-            if node.get("scalar") is True:
-                if a.ndim:
-                    raise StateFormatError("a numpy scalar must have shape ()")
-                return a[()]
-            return a
-        raise StateFormatError(f"invalid node {str(node)[:80]}")
-
-
-def decode_state(blob) -> Any:
-    """The state saved by :func:`encode_state`; StateFormatError (a ValueError) for anything that
-    is not exactly such bytes. Never runs code: JSON and raw buffers only."""
-    import struct
-
-    if not isinstance(blob, (bytes, bytearray, memoryview)):
-        raise StateFormatError(f"state bytes expected, got {type(blob).__name__}")
-    blob = memoryview(blob).cast("B")
-    if len(blob) < _STATE_PREFIX or bytes(blob[:8]) != STATE_MAGIC:
-        raise StateFormatError("not a frb-cosim FMU state (bad magic number)")
-    version, hlen, dlen = struct.unpack("<IQQ", blob[8:_STATE_PREFIX])
-    if version != STATE_VERSION:
-        raise StateFormatError(f"state format version {version} is not supported (this FMU reads {STATE_VERSION})")
-    if hlen > STATE_MAX_HEADER or _STATE_PREFIX + hlen + dlen != len(blob):
-        raise StateFormatError(f"state length {len(blob)} does not match its header ({hlen} + {dlen} bytes)")
-    try:
-        header = json.loads(bytes(blob[_STATE_PREFIX:_STATE_PREFIX + hlen]).decode("utf-8"))
-    except (UnicodeDecodeError, ValueError, RecursionError) as exc:
-        raise StateFormatError(f"state header is not valid JSON: {exc}") from None
-    return _Decoder(blob[_STATE_PREFIX + hlen:]).node(header)
 
 # --------------------------------------------------------------------------------------------
 # The slave base class
