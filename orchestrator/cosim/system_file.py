@@ -216,8 +216,16 @@ def load_system_text(text: str, name: str = "<string>", base_dir=None, _path=Non
     title = doc.get("title", "")
     if not isinstance(title, str):
         raise ValueError(f"title must be a string, got {title!r}")
+    components = _resolve_rotors(_components(doc, base))
+    simulation = _simulation(doc)
+    master = _master(doc, components, simulation.macro_step)
+    conns = _connections(doc, components)
+    channels, default = _channels(doc, components)
+    return SystemDefinition(_path, text, title, components, conns, simulation, master, channels, default)
 
-    # ---- components
+
+def _components(doc: dict, base: Path) -> dict:
+    """``[components.NAME]``: the FMU, its parameters and its station, rotor and housing."""
     comps_doc = _table(doc, "components", "the system file")
     if not comps_doc:
         raise ValueError("[components] is missing or empty: name at least one FMU")
@@ -270,8 +278,11 @@ def load_system_text(text: str, name: str = "<string>", base_dir=None, _path=Non
         if rotor is not None and station is None:
             raise ValueError(f"rotor in {where} needs station (the bearing station on that rotor)")
         components[cname] = ComponentSpec(cname, fmu, clean, station, rotor, housing)
+    return components
 
-    # resolve rotors of the stations
+
+def _resolve_rotors(components: dict) -> dict:
+    """Each station's rotor (the one FlexibleRotor when not named); one component per station."""
     rotors = [c.name for c in components.values() if c.fmu == "FlexibleRotor"]
     resolved = {}
     for c in components.values():
@@ -291,17 +302,19 @@ def load_system_text(text: str, name: str = "<string>", base_dir=None, _path=Non
             if c.housing not in components or c.housing == c.name:
                 raise ValueError(f"housing = {c.housing!r} in [components.{c.name}] is not another component")
         resolved[c.name] = ComponentSpec(c.name, c.fmu, c.parameters, c.station, r, c.housing)
-    components = resolved
     seen = {}
-    for c in components.values():
+    for c in resolved.values():
         if c.station is not None:
             key = (c.rotor, c.station)
             if key in seen:
                 raise ValueError(f"station = {c.station!r} of rotor {c.rotor!r} is given to both "
                                  f"[components.{seen[key]}] and [components.{c.name}]")
             seen[key] = c.name
+    return resolved
 
-    # ---- simulation
+
+def _simulation(doc: dict) -> SimulationSettings:
+    """``[simulation]``: start and stop time, macro step and output interval [s]."""
     sdoc = _table(doc, "simulation", "the system file")
     _check_keys(sdoc, _SIM, "[simulation]")
     d = SimulationSettings()
@@ -315,8 +328,11 @@ def load_system_text(text: str, name: str = "<string>", base_dir=None, _path=Non
     if out < h * (1 - 1e-9):
         raise ValueError(f"output_interval in [simulation] ({out}) must not be smaller than macro_step ({h})")
     simulation = SimulationSettings(start, stop, h, out)
+    return simulation
 
-    # ---- master
+
+def _master(doc: dict, components: dict, h: float) -> MasterSettings:
+    """``[master]``: the algorithm, extrapolation, linear-implicit coupling, order, step control."""
     mdoc = _table(doc, "master", "the system file")
     _check_keys(mdoc, _MASTER, "[master]")
     dm = MasterSettings()
@@ -357,8 +373,11 @@ def load_system_text(text: str, name: str = "<string>", base_dir=None, _path=Non
     if enabled and algorithm == "gauss-seidel" and est == "extrapolation":
         pass  # fine: the estimate compares extrapolated and computed coupling outputs
     master = MasterSettings(algorithm, int(extrap), li, tuple(order), enabled, tol, hmin, hmax, est)
+    return master
 
-    # ---- connections
+
+def _connections(doc: dict, components: dict) -> list:
+    """``[[connection]]`` entries, then the automatic station and housing wiring; each input once."""
     conns: list[Connection] = []
     cdoc = doc.get("connection", [])
     if not isinstance(cdoc, list):
@@ -398,8 +417,11 @@ def load_system_text(text: str, name: str = "<string>", base_dir=None, _path=Non
                                 if cn.kind != "explicit" or any(k.dst == cn.dst and k.kind != "explicit"
                                                                 for k in conns) else ""))
         dsts[cn.dst] = cn.src
+    return conns
 
-    # ---- channels
+
+def _channels(doc: dict, components: dict):
+    """``[output] channels``: the recorded variables (globs allowed), or the defaults."""
     odoc = _table(doc, "output", "the system file")
     _check_keys(odoc, _OUTPUT, "[output]")
     if "channels" in odoc:
@@ -412,7 +434,7 @@ def load_system_text(text: str, name: str = "<string>", base_dir=None, _path=Non
         channels, default = list(ch), False
     else:
         channels, default = default_channels(components), True
-    return SystemDefinition(_path, text, title, components, conns, simulation, master, channels, default)
+    return channels, default
 
 
 def _flatten(d: dict, prefix: str = "") -> dict:
