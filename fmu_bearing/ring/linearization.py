@@ -15,7 +15,7 @@ from ..film.global_forces import G_C, R_FX, R_FY, R_TB, R_TJ, ST_OK, film_global
 from .dense_solve import lu_factor, lu_solve
 from .residual import boundary_motion, evaluate
 from .state import (JAC_FRESH, N_STATE, P_DX, P_DY, P_ELASTIC, P_FIXED, P_G, P_JR, P_KX, P_KY,
-                    P_MR, ST_NEWTON, WS_AGE, WS_JAC, linearization_work, output_work)
+                    P_MR, ST_NEWTON, WS_AGE, WS_JAC, linearization_work, linearization_work_size, output_work)
 
 
 @nb.njit(cache=True, _nrt=False)
@@ -116,9 +116,10 @@ def step_linearization(b, step, ring, res, scratch, iscratch, generic=False):
     na = active.shape[0]
     # all work arrays are views of ``scratch`` (no allocation in the step): outputs() is done
     # with it by now
-    w, end = linearization_work(scratch, iscratch, b.inner.coef.shape[0], na)
-    if end > scratch.shape[0] or na > iscratch.shape[0]:
+    nf = b.inner.coef.shape[0]
+    if linearization_work_size(nf, na) > scratch.shape[0] or na > iscratch.shape[0]:
         return ST_NEWTON  # (cannot happen with SCRATCH_SIZE and N_STATE as they are)
+    w = linearization_work(scratch, iscratch, nf, na)
     boundary_motion(p, step, big_h, w.jm, w.hm)
     if not generic and p[P_FIXED] == 0.0 and p[P_ELASTIC] == 0.0 and na == 5:
         st = _rigid_mount_derivatives(b, y, big_h, res.out_i, res.out_o, w)

@@ -218,8 +218,8 @@ def output_work(scratch, nf):
 
 @nb.njit(cache=True, _nrt=False)
 def linearization_work(scratch, iscratch, nf, na):
-    """The views of linearization.step_linearization (layout above) and the length they take
-    of ``scratch``."""
+    """The views of linearization.step_linearization (layout above); their length is
+    :func:`linearization_work_size`."""
     work = scratch[HEAD:HEAD + 3 * nf].reshape((nf, 3))
     o = HEAD + 3 * nf
     res_i = scratch[o:o + N_RES]
@@ -247,4 +247,10 @@ def linearization_work(scratch, iscratch, nf, na):
     col = scratch[o:o + na]
     o += na
     return LinearizationWork(scratch[0:5], scratch[5:HEAD], work, res_i, res_o, f0, f1, yy, A, M,
-                             Fz, rhs, Fu, jp, col, iscratch[0:na]), o
+                             Fz, rhs, Fu, jp, col, iscratch[0:na])
+
+
+@nb.njit(cache=True)
+def linearization_work_size(nf, na):
+    """Length of ``scratch`` that :func:`linearization_work` takes (its layout, summed)."""
+    return HEAD + 3 * nf + 2 * N_RES + 3 * N_STATE + 2 * na * na + 2 * na + 5 * na + 8 + 5 + na
