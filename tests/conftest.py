@@ -12,7 +12,7 @@ import sys
 
 import pytest
 
-from fmu_helpers import fmu_cache_env  # noqa: F401 - the FMU core cache fixture, for every test module
+from fmu_helpers import cache_root, fmu_cache_env  # noqa: F401 - the FMU core cache fixture, for every test module
 
 _STATUS = {}
 
@@ -22,7 +22,7 @@ def env(tmp_path_factory):
     """Build caches of the co-simulation tests: the built-in FMUs and their extracted cores go
     to session temp dirs shared by every module that asks (built once per session), not to
     the user's ~/.cache."""
-    base = tmp_path_factory.getbasetemp()
+    base = cache_root(tmp_path_factory)
     keys = {"FRB_COSIM_FMU_CACHE": str(base / "cosim_cores"), "FRB_COSIM_BUILD_CACHE": str(base / "cosim_fmus")}
     old = {k: os.environ.get(k) for k in keys}
     os.environ.update(keys)

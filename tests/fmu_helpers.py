@@ -11,6 +11,7 @@
 from __future__ import annotations
 
 import os
+from pathlib import Path
 import subprocess
 import sys
 import textwrap
@@ -28,13 +29,22 @@ from fmpy.fmi2 import (
 )
 
 CACHE_ENV = "FRB_COSIM_FMU_CACHE"
+#: a developer's persistent cache root for the tests' FMU builds and vendored cores (both keyed by
+#: content hash, so reusing them is safe); unset: a fresh session temp dir, as CI runs
+TEST_CACHE_ENV = "FRB_COSIM_TEST_CACHE"
+
+
+def cache_root(tmp_path_factory):
+    """Root of the tests' FMU caches: $FRB_COSIM_TEST_CACHE, else the session temp dir."""
+    root = os.environ.get(TEST_CACHE_ENV)
+    return Path(root).expanduser() if root else tmp_path_factory.getbasetemp()
 
 
 @pytest.fixture(scope="module")
 def fmu_cache_env(tmp_path_factory):
     """Point the FMUs' stable core cache at a session temp dir (read at instantiation) while
     the requesting test module runs."""
-    base = tmp_path_factory.getbasetemp() / "frb_fmu_cache"
+    base = cache_root(tmp_path_factory) / "frb_fmu_cache"
     old = os.environ.get(CACHE_ENV)
     os.environ[CACHE_ENV] = str(base)
     yield base

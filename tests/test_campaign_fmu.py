@@ -49,6 +49,7 @@ class _Evil:
         return (os.system, (f"touch {self.path}",))
 
 
+@pytest.mark.slow
 def test_crafted_pickle_through_deserialize_runs_no_code(bearing, tmp_path):
     md, unzipped = bearing
     marker = tmp_path / "created_by_the_state"

@@ -72,6 +72,7 @@ def _one_line_error(capsys, *must):
     return lines[0]
 
 
+@pytest.mark.slow
 def test_second_writer_reader_and_run_are_refused_and_the_first_file_survives(tmp_path, capsys):
     out = tmp_path / "busy"
     p = _start_writer(tmp_path, out, seconds=4.0)
@@ -101,6 +102,7 @@ def test_second_writer_reader_and_run_are_refused_and_the_first_file_survives(tm
     capsys.readouterr()
 
 
+@pytest.mark.slow
 def test_sigkill_loses_at_most_about_a_second_of_rows(tmp_path):
     out = tmp_path / "killed"
     p = _start_writer(tmp_path, out, seconds=60.0)

@@ -46,6 +46,7 @@ def _with_master(d, **kw):
     return dataclasses.replace(d, master=dataclasses.replace(d.master, **kw))
 
 
+@pytest.mark.slow
 def test_gauss_seidel_run_layout_units_metadata(gs_run, laval):
     s, out = gs_run
     assert s.status == "completed", s.message

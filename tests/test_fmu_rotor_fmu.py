@@ -157,6 +157,7 @@ def test_simulate_fmu_equals_direct_rotor_core(rotor_fmu, md):
     assert np.all(np.isfinite(got)) and np.max(np.abs(got[1:, 0])) > 0.0  # the unbalance moves it
 
 
+@pytest.mark.slow
 def test_two_instances_are_independent(md, unzipped):
     a = Inst(md, unzipped, "a")
     b = Inst(md, unzipped, "b", reals={"unbalance_scale": 3.0}, strings={"speed_source": "input"})

@@ -206,6 +206,7 @@ def test_tolerance_convergence(tolerance_runs):
     assert tolerance_runs["radau8"][0].n_steps > 1.5 * tolerance_runs["radau6"][0].n_steps
 
 
+@pytest.mark.slow
 def test_results_file_layout_and_channels(tolerance_runs, tmp_path):
     s, res = tolerance_runs["radau8"]
     info = read_info(s.out_dir)

@@ -83,6 +83,7 @@ def test_resume_skips_finished_runs_and_retry_runs_the_failed_one(finished):
         assert changed == (rid == failed)
 
 
+@pytest.mark.slow
 def test_another_study_in_the_same_directory_is_refused(finished):
     _, out, _ = finished
     other = load_study_text(STUDY.replace("stop_time = 0.002", "stop_time = 0.003"))

@@ -36,6 +36,8 @@ from fmu_bearing.bearing_core import OUTPUT_NAMES, FloatingRingBearingCore  # no
 from fmu_bearing.bearing_params import OUTPUTS, PARAMETER_DEFAULTS  # noqa: E402
 from orchestrator.fmi import build_registered  # noqa: E402
 
+pytestmark = pytest.mark.slow  # every test here takes more than 5 s
+
 HERE = Path(__file__).resolve().parent
 H = 1e-5
 W = 16000.0  # rad/s
