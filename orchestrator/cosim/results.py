@@ -241,15 +241,7 @@ class ResultWriter:
     def _open(self, channels, metadata, system_text, chunk_rows, flush_seconds):
         import h5py
 
-        names = [c[0] for c in channels]
-        if len(set(names)) != len(names):
-            dup = sorted({n for n in names if names.count(n) > 1})
-            raise ValueError(f"duplicate channel names: {', '.join(dup)}")
-        for n in names:
-            if "/" in n or n == "time" or not n:
-                raise ValueError(f"channel name {n!r} is not allowed")
-        if chunk_rows < 1:
-            raise ValueError(f"chunk_rows must be >= 1, got {chunk_rows}")
+        names = [c[0] for c in channels]  # checked by _check before the lock was taken
         self.names = names
         self.n = len(names)
         self.chunk_rows = int(chunk_rows)
