@@ -16,13 +16,14 @@ from __future__ import annotations
 import re
 
 from .newmark import DEFAULT_MAX_SUBSTEP
+from .speed import SPEED_SOURCES  # noqa: F401  (re-exported: the slave checks speed_source with it)
 
 MODEL_IDENTIFIER = "FlexibleRotor"
 #: the FMU's adapter class in this package (``module:Class``)
 SLAVE_ADAPTER = "fmu_slave:FlexibleRotorSlave"
 #: File name of the rotor file shipped in the FMU's resources/ (used when ``rotor_file`` is "").
 DEFAULT_ROTOR_RESOURCE = "rotor.toml"
-SPEED_SOURCES = ("profile", "input")
+#: SPEED_SOURCES (imported above from .speed): "profile", "input" or its other name "omega_in", "torque"
 
 #: Per-station inputs in value-reference order: (suffix, unit, description). The slave relies on
 #: this order (Fx, Fy, then dF/dx row-major, then dF/dv row-major, then the drift x, y).
@@ -51,6 +52,23 @@ STATION_OUTPUTS = (
 )
 #: The shaft speed output.
 SPEED_OUTPUT = "omega"
+#: Per-station input of the torque balance: the bearing's torque on the journal (one per station,
+#: in station order, after the STATION_INPUTS blocks; the bearing FMU's journal.torque).
+STATION_TORQUE_INPUT = ("torque", "N.m", "torque of the bearing's inner film on the journal, about +z "
+                        "(negative: braking), at the step start; used when speed_source = 'torque'")
+#: The drive and load torque inputs of the torque balance (speed_source = "torque").
+TORQUE_INPUTS = (
+    ("turbine.torque", "N.m", "turbine drive torque on the shaft (positive: accelerating), held over "
+                              "each step; used when speed_source = 'torque'"),
+    ("compressor.torque", "N.m", "compressor load torque on the shaft, counted positive when it brakes, "
+                                 "held over each step; used when speed_source = 'torque'"),
+)
+#: The bearing friction outputs, after the probes.
+FRICTION_OUTPUTS = (
+    ("bearing_friction.torque", "N.m", "braking torque of all bearings on the shaft, -sum of the "
+                                       "<station>.torque inputs the last step used"),
+    ("bearing_friction.power", "W", "bearing friction power, bearing_friction.torque * omega"),
+)
 
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 
@@ -67,9 +85,11 @@ def variables(station_names, probe_names, speed) -> list:
     ``speed``: mapping with ``start_speed``, ``end_speed`` (rad/s), ``ramp_time`` and
     ``start_time`` (s), the start values of the profile parameters (the shipped file's [speed]).
 
-    Order (the slave depends on it): parameters; inputs (``omega_in``, then per station the
-    12 of :data:`STATION_INPUTS`); outputs (per station the 4 of :data:`STATION_OUTPUTS`, then
-    ``omega``, ``phi``, then ``<probe>.x``, ``<probe>.y`` per probe).
+    Order (the slave depends on it): parameters; inputs (``omega_in``, the two
+    :data:`TORQUE_INPUTS`, then per station the 12 of :data:`STATION_INPUTS`, then per station
+    ``<station>.torque``); outputs (per station the 4 of :data:`STATION_OUTPUTS`, then
+    ``omega``, ``phi``, then ``<probe>.x``, ``<probe>.y`` per probe, then the two
+    :data:`FRICTION_OUTPUTS`).
     """
     for n in list(station_names) + list(probe_names):
         if not _NAME.match(n):
@@ -80,9 +100,12 @@ def variables(station_names, probe_names, speed) -> list:
           f"rotor definition file (TOML); empty = the file shipped in the FMU (resources/{DEFAULT_ROTOR_RESOURCE}). "
           "Its bearing stations and probes must be the ones this FMU was built for"),
         V("speed_source", "parameter", "fixed", "String", None, "profile",
-          "shaft speed source: 'profile' (run-up profile parameters) or 'input' (omega_in)"),
+          "shaft speed source: 'profile' (run-up profile parameters), 'input' or 'omega_in' (the "
+          "omega_in input), 'torque' (torque balance J_p dOmega/dt = turbine.torque - "
+          "compressor.torque + sum of <station>.torque, from speed.start_speed)"),
         V("speed.start_speed", "parameter", "fixed", "Real", "rad/s", float(speed["start_speed"]),
-          "run-up profile: speed held until speed.start_time (overrides the rotor file's [speed])",
+          "run-up profile: speed held until speed.start_time (overrides the rotor file's [speed]); "
+          "with speed_source = 'torque' the initial speed",
           display_unit="rpm"),
         V("speed.end_speed", "parameter", "fixed", "Real", "rad/s", float(speed["end_speed"]),
           "run-up profile: speed reached at the end of the ramp", display_unit="rpm"),
@@ -100,9 +123,14 @@ def variables(station_names, probe_names, speed) -> list:
         V("omega_in", "input", "continuous", "Real", "rad/s", 0.0,
           "shaft speed at the end of each step, used when speed_source = 'input'", display_unit="rpm"),
     ]
+    for name, unit, desc in TORQUE_INPUTS:
+        out.append(V(name, "input", "continuous", "Real", unit, 0.0, desc))
     for s in station_names:
         for suffix, unit, desc in STATION_INPUTS:
             out.append(V(f"{s}.{suffix}", "input", "continuous", "Real", unit, 0.0, f"{s}: {desc}"))
+    suffix, unit, desc = STATION_TORQUE_INPUT
+    for s in station_names:
+        out.append(V(f"{s}.{suffix}", "input", "continuous", "Real", unit, 0.0, f"{s}: {desc}"))
     for s in station_names:
         for suffix, unit, disp, desc in STATION_OUTPUTS:
             out.append(V(f"{s}.{suffix}", "output", "continuous", "Real", unit, 0.0, f"{s}: {desc}",
@@ -116,6 +144,8 @@ def variables(station_names, probe_names, speed) -> list:
                      display_unit="um"))
         out.append(V(f"{p}.y", "output", "continuous", "Real", "m", 0.0, f"probe {p}: displacement y",
                      display_unit="um"))
+    for name, unit, desc in FRICTION_OUTPUTS:
+        out.append(V(name, "output", "continuous", "Real", unit, 0.0, desc))
     return out
 
 
@@ -143,7 +173,8 @@ sub-steps per 10 us step; 0 = one step per doStep).</p>
 <h3>Assumptions</h3>
 <ul>
 <li>Linear lateral dynamics of the shaft (small deflections); axial and torsional motion are not modelled.</li>
-<li>The shaft speed is imposed (run-up profile or <code>omega_in</code>); the rotor does not react on it.</li>
+<li>The shaft speed is imposed (run-up profile or <code>omega_in</code>), or follows from the torque balance
+of the rigid rotor (<code>speed_source = "torque"</code>); torsional vibration is not modelled.</li>
 <li>Wheels are rigid disks; unbalances are point unbalances at nodes (magnitude in g mm, phase in deg).</li>
 <li>Damping is structural (Rayleigh or modal) as given in the rotor file; all film damping comes from the bearing inputs.</li>
 <li>Within a step the bearing force is linear in the journal motion (its linearization at the step start)
@@ -161,8 +192,14 @@ Outputs are the journal motion at the end of the step.</p>
 <p><code>speed_source = "profile"</code>: hold <code>speed.start_speed</code> until <code>speed.start_time</code>,
 ramp at constant acceleration over <code>speed.ramp_time</code>, hold <code>speed.end_speed</code>; these
 parameters override the rotor file's [speed] section (their start values are the shipped file's).
-<code>speed_source = "input"</code>: <code>omega_in</code> is the speed at the end of each step; the angle
-is integrated with the trapezoidal rule.</p>
+<code>speed_source = "input"</code> (or <code>"omega_in"</code>): <code>omega_in</code> is the speed at the end
+of each step; the angle is integrated with the trapezoidal rule.
+<code>speed_source = "torque"</code>: J_p d&Omega;/dt = <code>turbine.torque</code> &minus; <code>compressor.torque</code>
++ &Sigma; <code>&lt;station&gt;.torque</code>, J_p the rotor's polar inertia (shaft elements and disks), starting at
+<code>speed.start_speed</code>; the torques are held over each step, so the speed is linear and the angle quadratic
+over it (exact for constant torques). <code>&lt;station&gt;.torque</code> is the bearing's <code>journal.torque</code>
+(torque on the journal, negative when braking); <code>bearing_friction.torque</code> is minus their sum and
+<code>bearing_friction.power</code> that times <code>omega</code>.</p>
 <h3>Example: wiring to two bearing FMUs</h3>
 <pre>
 FloatingRingBearing (compressor side)         FlexibleRotor

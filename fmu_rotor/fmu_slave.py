@@ -34,10 +34,14 @@ class FlexibleRotorSlave:
         self._in0 = names.index(f"{st0}.Fx")
         self._nin = len(self._iface.STATION_INPUTS)
         self._in1 = self._in0 + self._nin * n_st
+        self._tq0 = names.index(f"{st0}.{self._iface.STATION_TORQUE_INPUT[0]}")
         self._out0 = names.index(f"{st0}.x")
-        self._out1 = len(names)
+        self._out1 = names.index(self._iface.FRICTION_OUTPUTS[0][0])
+        self._vr_turbine = names.index(self._iface.TORQUE_INPUTS[0][0])
+        self._vr_compressor = names.index(self._iface.TORQUE_INPUTS[1][0])
         assert names[self._in1 - 1] == f"{self._opts['station_names'][-1]}.Fy_drift"
         assert names[self._out0 + 4 * n_st] == "omega" and names[self._out0 + 4 * n_st + 1] == "phi"
+        assert names[self._out1 + 1] == self._iface.FRICTION_OUTPUTS[1][0] and len(names) == self._out1 + 2
         self._n_st = n_st
         return decl
 
@@ -95,7 +99,8 @@ class FlexibleRotorSlave:
         if core.n_outputs != self._out1 - self._out0:
             raise FmuError(f"rotor core has {core.n_outputs} outputs, the FMU declares "
                            f"{self._out1 - self._out0}")
-        self._input_speed = source == "input"
+        self._input_speed = source in ("input", "omega_in")
+        self._torque_speed = source == "torque"
         self._vr_omega_in = self.refs["omega_in"]
 
     def fmu_initialize(self):
@@ -103,16 +108,31 @@ class FlexibleRotorSlave:
         self._build_core(key)
         self.core.reset(self.fmu_start_time)
         self._h_prev = None
+        self._set_torques()
         self._write_outputs()
 
     # ------------------------------------------------------------------ stepping
     def _write_outputs(self):
         core = self.core
+        ft = -sum(self.values[self._tq0:self._tq0 + self._n_st])
         out = (core.station_motion().ravel().tolist() + [core.omega, core.phi]
-               + core.probe_displacements().ravel().tolist())
+               + core.probe_displacements().ravel().tolist() + [ft, ft * core.omega])
         if not all(map(self._isfinite, out)):
             raise self.FmuError("the rotor state became non-finite; outputs keep their last values")
-        self.values[self._out0:self._out1] = out
+        self.values[self._out0:self._out1 + 2] = out
+
+    def _set_torques(self):
+        """The torque inputs into the core (speed_source = 'torque'; a non-finite one is an error
+        naming it)."""
+        if not self._torque_speed:
+            return
+        vals = self.values
+        tb = vals[self._tq0:self._tq0 + self._n_st]
+        try:
+            self.core.set_torques(vals[self._vr_turbine], vals[self._vr_compressor], tb)
+        except ValueError as exc:
+            raise self.FmuError(f"torque inputs (turbine.torque, compressor.torque, "
+                                f"<station>.torque): {exc}") from None
 
     #: Step sizes within this relative distance of the previous one are taken as equal to it.
     #: Masters that step on t_k = k*H (fmpy.simulate_fmu) pass h = t_(k+1) - t_k, which differs
@@ -130,10 +150,17 @@ class FlexibleRotorSlave:
         # the 12 inputs per station, packed in STATION_INPUTS order, as the core takes them
         omega_in = vals[self._vr_omega_in] if self._input_speed else None
         out = self._out_buf
+        tb = vals[self._tq0:self._tq0 + self._n_st]
+        if self._torque_speed:
+            self._set_torques()
         self._step_packed(current_time, step_size, self._np.array(vals[self._in0:self._in1]),
                           omega_in, out)
         # (the core checked the new state: outputs are finite)
         vals[self._out0:self._out1] = out.tolist()
+        # the bearing friction of the torque inputs this step used (read above, at the step start)
+        ft = -sum(tb) if not self._torque_speed else self.core.bearing_friction_torque()
+        vals[self._out1] = ft
+        vals[self._out1 + 1] = ft * self.core.omega
 
     # ------------------------------------------------------------------ FMU state
     def fmu_get_hidden_state(self):

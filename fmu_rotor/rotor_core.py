@@ -14,7 +14,8 @@ from .craig_bampton import craig_bampton
 from .newmark import (DEFAULT_MAX_SUBSTEP, N_STATION_INPUTS, ST_OK, STATUS_TEXT, RotorMatrices,
                       factorize, newmark_step_packed)
 from .rotor_file import RotorDefinition
-from .speed import RunUpProfile
+from .speed import SPEED_SOURCE_ALIASES, SPEED_SOURCES, RunUpProfile
+from .torque import check_torque, polar_inertia, speed_step
 
 
 class RotorState:
@@ -62,8 +63,11 @@ class RotorCore:
       fixed-interface modes (use an even number: modes come in x/y pairs) and
       one static load vector per unbalance direction (x, y of each unbalance
       node) and for gravity; ``ndof`` gives the resulting size.
-    * ``speed_source``: ``"profile"`` (the file's [speed] run-up, or ``profile=``)
-      or ``"input"`` (speed given to every :meth:`step` as ``omega_in``).
+    * ``speed_source``: ``"profile"`` (the file's [speed] run-up, or ``profile=``),
+      ``"input"`` (or ``"omega_in"``: speed given to every :meth:`step` as ``omega_in``) or
+      ``"torque"`` (speed a state of the torque balance J_p dOmega/dt = T_turbine -
+      T_compressor + sum of the bearing torques on the journals, :mod:`.torque`; start at
+      ``start_speed``, torques from :meth:`set_torques`, held over each step).
     * ``unbalance_scale``: factor on all unbalances of the file.
     * keyword extras: ``profile`` (:class:`~.speed.RunUpProfile`, overrides the
       file), ``omega_rtol`` (relative change of Omega that triggers a new
@@ -71,10 +75,18 @@ class RotorCore:
       puts the gyroscopic term at the current speed, leaving a relative error
       of ~3e-8 over a run-up of the default rotor at h = 10 us), ``max_substep``
       (largest Newmark sub-step [s], default :data:`DEFAULT_MAX_SUBSTEP`; 0 = one
-      Newmark step per call, see :meth:`step`).
+      Newmark step per call, see :meth:`step`), ``start_speed`` (initial speed [rad/s] with
+      ``speed_source="torque"``; default the profile's start_speed).
 
     Attributes: ``station_names`` (bearing stations, file order), ``probe_names``,
-    ``omega`` [rad/s], ``phi`` [rad], ``time`` [s].
+    ``omega`` [rad/s], ``phi`` [rad], ``time`` [s], ``polar_inertia`` J_p [kg m^2].
+
+    Torque balance (``speed_source="torque"``): ``set_torques(turbine, compressor,
+    bearings=None)`` [N m] sets the torques the following steps hold (turbine drive torque;
+    compressor load torque, positive braking; ``bearings`` (n_st,) the bearings' torques on the
+    journals, the bearing FMU's ``journal.torque``, negative when braking; None = 0; they start
+    at 0). ``bearing_friction_torque()`` = -sum of those bearing torques [N m] (braking
+    positive), ``bearing_friction_power()`` = that times ``omega`` [W].
 
     ``reset(t0=0.0)``: rotor at rest (or in static deflection under gravity,
     computed with the file's linear bearing coefficients, if gravity is set and
@@ -96,11 +108,13 @@ class RotorCore:
 
     def __init__(self, definition: RotorDefinition, *, n_modes=None, speed_source="profile",
                  unbalance_scale=1.0, profile: RunUpProfile | None = None, omega_rtol: float = 1e-3,
-                 max_substep: float = None):
+                 max_substep: float = None, start_speed: float | None = None):
         if not isinstance(definition, RotorDefinition):
             raise ValueError("definition must be a RotorDefinition (use load_rotor_file)")
-        if speed_source not in ("profile", "input"):
-            raise ValueError(f"speed_source must be 'profile' or 'input', got {speed_source!r}")
+        if speed_source not in SPEED_SOURCES:
+            raise ValueError(f"speed_source must be one of {', '.join(map(repr, SPEED_SOURCES))}, "
+                             f"got {speed_source!r}")
+        speed_source = SPEED_SOURCE_ALIASES.get(speed_source, speed_source)
         if isinstance(unbalance_scale, bool) or not isinstance(unbalance_scale, (int, float)) \
                 or not math.isfinite(unbalance_scale) or unbalance_scale < 0:
             raise ValueError(f"unbalance_scale must be a finite number >= 0, got {unbalance_scale!r}")
@@ -123,6 +137,18 @@ class RotorCore:
         self.max_substep = float(max_substep)
         self.station_names = list(definition.station_names)
         self.probe_names = list(definition.probe_names)
+        self.polar_inertia = polar_inertia(definition)
+        if start_speed is None:
+            start_speed = self.profile.start_speed
+        if isinstance(start_speed, bool) or not isinstance(start_speed, (int, float)) \
+                or not math.isfinite(start_speed):
+            raise ValueError(f"start_speed must be a finite speed in rad/s, got {start_speed!r}")
+        self.start_speed = float(start_speed)
+        if speed_source == "torque" and not self.polar_inertia > 0.0:
+            raise ValueError(f"speed_source='torque' needs a rotor with polar inertia > 0 (shaft "
+                             f"density or disk Ip), got J_p = {self.polar_inertia} kg m^2")
+        self._torques = (0.0, 0.0)
+        self._bearing_torques = np.zeros(len(self.station_names))
 
         mats = assemble(definition)
         model = reduce_massless(mats)
@@ -201,6 +227,9 @@ class RotorCore:
         if self.speed_source == "profile":
             self.omega = self.profile.omega(self.time)
             self._speed_set = True
+        elif self.speed_source == "torque":
+            self.omega = self.start_speed
+            self._speed_set = True
         else:
             self.omega = 0.0
             self._speed_set = False
@@ -209,7 +238,8 @@ class RotorCore:
         d = {
             "q": self.q.copy(), "v": self.v.copy(), "time": self.time, "t0": self._t0,
             "phi": self.phi, "omega": self.omega, "speed_set": self._speed_set,
-            "cache_key": self._cache_key,
+            "cache_key": self._cache_key, "torques": self._torques,
+            "bearing_torques": self._bearing_torques.copy(),
             "cache": None if self._cache is None else tuple(a.copy() for a in self._cache),
         }
         return RotorState(d)
@@ -224,8 +254,41 @@ class RotorCore:
         self.v = d["v"].copy()
         self.time, self._t0, self.phi, self.omega = d["time"], d["t0"], d["phi"], d["omega"]
         self._speed_set = d["speed_set"]
+        self._torques = d.get("torques", (0.0, 0.0))
+        self._bearing_torques = d["bearing_torques"].copy() if "bearing_torques" in d \
+            else np.zeros(self.n_stations)
         self._cache_key = d["cache_key"]
         self._cache = None if d["cache"] is None else tuple(a.copy() for a in d["cache"])
+
+    # ------------------------------------------------------------------ torque balance
+    def set_torques(self, turbine: float = 0.0, compressor: float = 0.0, bearings=None) -> None:
+        """Torques [N m] held over the following steps (``speed_source="torque"``; class doc)."""
+        tt = check_torque(turbine, "turbine torque")
+        tc = check_torque(compressor, "compressor torque")
+        if bearings is None:
+            tb = np.zeros(self.n_stations)
+        else:
+            tb = np.array(bearings, dtype=np.float64).reshape(-1)
+            if tb.shape != (self.n_stations,):
+                raise ValueError(f"expected {self.n_stations} bearing torques (one per station "
+                                 f"{', '.join(self.station_names)}), got shape {tb.shape}")
+            if not np.all(np.isfinite(tb)):
+                bad = self.station_names[int(np.flatnonzero(~np.isfinite(tb))[0])]
+                raise ValueError(f"bearing torque of station {bad} must be finite, got {tb}")
+        self._torques = (tt, tc)
+        self._bearing_torques = tb
+
+    def bearing_friction_torque(self) -> float:
+        """-sum of the bearing torques on the journals last set [N m] (braking positive)."""
+        return -float(self._bearing_torques.sum())
+
+    def bearing_friction_power(self) -> float:
+        """bearing_friction_torque() * omega [W]."""
+        return self.bearing_friction_torque() * self.omega
+
+    def net_torque(self) -> float:
+        """T_turbine - T_compressor + sum of the bearing torques [N m] (module torque)."""
+        return self._torques[0] - self._torques[1] + float(self._bearing_torques.sum())
 
     # ------------------------------------------------------------------ outputs
     def station_motion(self) -> np.ndarray:
@@ -335,6 +398,10 @@ class RotorCore:
                 raise ValueError("omega_in is only used with speed_source='input'")
             w1 = self.profile.omega(t + h)
             phi1 = self.profile.angle(t + h) - self.profile.angle(self._t0)
+        elif self.speed_source == "torque":
+            if omega_in is not None:
+                raise ValueError("omega_in is only used with speed_source='input'")
+            w1, phi1 = speed_step(w0, phi0, h, self.net_torque(), self.polar_inertia)
         else:
             if omega_in is None:
                 raise ValueError("speed_source='input' needs omega_in (rad/s) at every step")

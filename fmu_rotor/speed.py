@@ -17,12 +17,20 @@ External input (``speed_source = "input"``): the speed given for a step is the
 speed at its end; the angle integrates it with the trapezoidal rule
 ``phi += h (omega_n + omega_{n+1}) / 2`` and the acceleration is
 ``(omega_{n+1} - omega_n) / h``.  The first input after a reset only sets the
-speed (no jump, zero acceleration).
+speed (no jump, zero acceleration).  ``"omega_in"`` is another name of ``"input"``.
+
+Torque balance (``speed_source = "torque"``): fmu_rotor/torque.py.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+
+#: The shaft speed sources of the rotor core and FMU: the run-up profile, the ``omega_in`` input
+#: ("input"; "omega_in" is another name of it) and the torque balance (fmu_rotor/torque.py).
+SPEED_SOURCES = ("profile", "input", "omega_in", "torque")
+#: other names of a speed source -> its name in the core
+SPEED_SOURCE_ALIASES = {"omega_in": "input"}
 
 
 @dataclass(frozen=True)

@@ -7,7 +7,9 @@ A system file is TOML (documented in docs/system_file.md). :func:`load_system_fi
 * every component with ``station = "<name>"`` is a bearing of the rotor component ``rotor``
   (default: the only ``FlexibleRotor`` component); the rotor's ``<name>.x/y/vx/vy`` and
   ``omega`` go to its ``journal.x/y/vx/vy/omega``, its ``journal.Fx/Fy`` and the eight
-  ``journal.dF..`` linearization entries go back to the rotor's ``<name>.Fx/Fy/dF..``;
+  ``journal.dF..`` linearization entries go back to the rotor's ``<name>.Fx/Fy/dF..``; when
+  the rotor's ``speed_source`` parameter is ``"torque"`` its ``journal.torque`` goes to the
+  rotor's ``<name>.torque`` too (the torque balance);
 * a component with ``housing = "<structure>"`` gets its ``housing.x/y/vx/vy`` from the
   structure's ``<component>.x/y/vx/vy`` and gives it its ``housing.Fx/Fy`` as
   ``<component>.Fx/Fy``.
@@ -28,7 +30,7 @@ except ModuleNotFoundError:  # pragma: no cover - Python 3.10
     import tomli as tomllib  # type: ignore
 
 from orchestrator.fmi.ports import (BEARING_TO_STATION, HOUSING_FROM_STRUCTURE, HOUSING_TO_STRUCTURE, LINEARIZATION,
-                                    ROTOR_SPEED, STATION_TO_BEARING)
+                                    ROTOR_SPEED, STATION_TO_BEARING, STATION_TORQUE)
 
 #: The embedded default system: the default turbocharger run-up (package data).
 DEFAULT_SYSTEM_FILE = Path(__file__).resolve().parents[1] / "data" / "default_turbocharger.toml"
@@ -48,7 +50,7 @@ DEFAULT_BEARING_CHANNELS = (
 
 #: Automatic connections that run against the automatic Gauss-Seidel order (bearing -> rotor,
 #: bearing -> structure): the order is a topological sort of the other connections.
-FEEDBACK_KINDS = ("station_force", "linearization", "housing_force")
+FEEDBACK_KINDS = ("station_force", "linearization", "station_torque", "housing_force")
 
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 
@@ -74,7 +76,8 @@ class Connection:
     dst_component: str
     dst_variable: str
     #: "explicit" (system file), or automatic: "station" (rotor -> bearing), "station_force" and
-    #: "linearization" (bearing -> rotor), "housing" (structure -> bearing), "housing_force"
+    #: "linearization" (bearing -> rotor), "station_torque" (bearing -> rotor, the rotor's
+    #: speed_source = "torque"), "housing" (structure -> bearing), "housing_force"
     kind: str = "explicit"
 
     @property
@@ -404,6 +407,9 @@ def _connections(doc: dict, components: dict) -> list:
                 conns.append(Connection(c.name, bv, c.rotor, f"{c.station}.{suf}", "station_force"))
             for bv, suf in LINEARIZATION:
                 conns.append(Connection(c.name, bv, c.rotor, f"{c.station}.{suf}", "linearization"))
+            if components[c.rotor].parameters.get("speed_source") == "torque":
+                bv, suf = STATION_TORQUE
+                conns.append(Connection(c.name, bv, c.rotor, f"{c.station}.{suf}", "station_torque"))
         if c.housing is not None:
             for suf, bv in HOUSING_FROM_STRUCTURE:
                 conns.append(Connection(c.housing, f"{c.name}.{suf}", c.name, bv, "housing"))

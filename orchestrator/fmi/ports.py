@@ -14,7 +14,8 @@ from __future__ import annotations
 
 from fmu_bearing.bearing_params import INPUTS as _BEARING_INPUTS
 from fmu_bearing.bearing_params import OUTPUTS as _BEARING_OUTPUTS
-from fmu_rotor.fmu_interface import SPEED_OUTPUT, STATION_FORCE_INPUTS, STATION_INPUTS, STATION_OUTPUTS
+from fmu_rotor.fmu_interface import (SPEED_OUTPUT, STATION_FORCE_INPUTS, STATION_INPUTS, STATION_OUTPUTS,
+                                     STATION_TORQUE_INPUT)
 
 JOURNAL = "journal."
 HOUSING = "housing."
@@ -43,6 +44,9 @@ BEARING_TO_STATION = tuple((_bearing_port(s, unit, _BEARING_OUT, "output"), s)
 #: bearing output -> rotor station input suffix: the force's linearization and drift over the step
 LINEARIZATION = tuple((_bearing_port(s, unit, _BEARING_OUT, "output"), s)
                       for s, unit, _desc in STATION_INPUTS if s not in STATION_FORCE_INPUTS)
+#: bearing output -> rotor station input suffix: the film's torque on the journal (torque balance)
+STATION_TORQUE = (_bearing_port(STATION_TORQUE_INPUT[0], STATION_TORQUE_INPUT[1], _BEARING_OUT, "output"),
+                  STATION_TORQUE_INPUT[0])
 #: structure output suffix -> bearing input (housing motion)
 HOUSING_FROM_STRUCTURE = tuple((n[len(HOUSING):], n) for n in _BEARING_IN if n.startswith(HOUSING))
 #: bearing output -> structure input suffix (housing force)
