@@ -26,6 +26,7 @@ from orchestrator.fmi.slave_support import as_variables  # noqa: E402
 from fmu_rotor.rotor_core import RotorCore  # noqa: E402
 from fmu_rotor.rotor_file import DEFAULT_ROTOR_FILE, load_rotor_file  # noqa: E402
 from fmu_rotor.speed import RunUpProfile  # noqa: E402
+from fmu_rotor.torque import polar_inertia  # noqa: E402
 from orchestrator.fmi import UNITS, build_registered  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
@@ -81,7 +82,8 @@ def _direct(n_steps, *, unbalance_scale=1.0, n_modes=None, forces=None, omega_in
         core.step(k * H, H, F, np.zeros((n, 2, 2)), np.zeros((n, 2, 2)),
                   None if omega_in is None else omega_in(k))
         rows.append(np.concatenate((core.station_motion().ravel(), [core.omega, core.phi],
-                                    core.probe_displacements().ravel())))
+                                    core.probe_displacements().ravel(),
+                                    [core.bearing_friction_torque(), core.bearing_friction_power()])))
     return np.array(rows)
 
 
@@ -177,6 +179,24 @@ def test_two_instances_are_independent(md, unzipped):
     assert rb[8] == 1000.0 + 590.0 and ra[8] != rb[8]
 
 
+def test_torque_balance_under_fmpy_simulate(rotor_fmu):
+    """speed_source = "torque" under fmpy's own master, the torques as fmpy input signals:
+    Omega = Omega_0 + T_net t / J_p, the friction outputs from the <station>.torque inputs."""
+    n = 100
+    sig = np.zeros(n + 1, dtype=[(k, float) for k in ("time", "turbine.torque", "compressor.torque",
+                                                      "compressor_bearing.torque", "turbine_bearing.torque")])
+    sig["time"] = H * np.arange(n + 1)
+    sig["turbine.torque"], sig["compressor.torque"] = 0.05, 0.01
+    sig["compressor_bearing.torque"], sig["turbine_bearing.torque"] = -0.002, -0.003
+    res = fmpy.simulate_fmu(rotor_fmu, stop_time=n * H, output_interval=H, input=sig,
+                            start_values={"speed_source": "torque", "speed.start_speed": 1000.0})
+    a = (0.05 - 0.01 - 0.005) / polar_inertia(load_rotor_file(DEFAULT_ROTOR_FILE))
+    np.testing.assert_allclose(res["omega"], 1000.0 + a * res["time"], rtol=1e-12, atol=0)
+    np.testing.assert_allclose(res["bearing_friction.torque"][1:], 0.005, rtol=1e-12)
+    np.testing.assert_allclose(res["bearing_friction.power"][1:], 0.005 * res["omega"][1:], rtol=1e-12)
+    assert np.max(np.abs(res["compressor_nose.x"])) > 0
+
+
 def test_step_size_changes_are_honoured_and_rounding_is_not(md, unzipped):
     a = Inst(md, unzipped, "hsteps")
     try:
@@ -196,7 +216,8 @@ def test_step_size_changes_are_honoured_and_rounding_is_not(md, unzipped):
     for h in hs:
         core.step(t, H if h == H * (1 + 1e-12) else h, z, z2, z2)
         t += h
-    ref = np.concatenate((core.station_motion().ravel(), [core.omega, core.phi], core.probe_displacements().ravel()))
+    ref = np.concatenate((core.station_motion().ravel(), [core.omega, core.phi], core.probe_displacements().ravel(),
+                          [core.bearing_friction_torque(), core.bearing_friction_power()]))
     np.testing.assert_array_equal(got, ref)
 
 
