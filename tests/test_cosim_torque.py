@@ -111,9 +111,13 @@ def pythonfmu_build(tmp_path_factory, name, source):
 
 
 @pytest.fixture(scope="module")
-def torque_run(env, tmp_path_factory):
-    fmu = pythonfmu_build(tmp_path_factory, "cosim_test_torque_source", TORQUE_SOURCE)
-    d = load_system_text(SYSTEM.format(fmu=fmu), base_dir=Path.cwd())
+def source_fmu(tmp_path_factory):
+    return pythonfmu_build(tmp_path_factory, "cosim_test_torque_source", TORQUE_SOURCE)
+
+
+@pytest.fixture(scope="module")
+def torque_run(env, source_fmu, tmp_path_factory):
+    d = load_system_text(SYSTEM.format(fmu=source_fmu), base_dir=Path.cwd())
     out = tmp_path_factory.mktemp("torque_run")
     s = run_system(d, out, progress=False)
     assert s.status == "completed", s.message
@@ -157,3 +161,24 @@ def test_torque_balance_closes(torque_run):
     assert np.ptp(r["rotor.turbine.torque"][1:]) > 0.01
     assert np.all(r["rotor.compressor.torque"][2:] == pytest.approx(1e-10 * om[1:-1] ** 2, rel=1e-12))
     assert om[-1] != om[0]
+
+
+def test_multirate_source_converges_to_the_single_rate_run(torque_run, source_fmu, tmp_path):
+    """The torque source slowed to r H (multi-rate master): the speed and orbit approach the
+    single-rate run as r -> 1 (the source's outputs interpolated over its step, the speed it
+    reads averaged over its previous step)."""
+    _, ref = torque_run
+    errs = {}
+    for r in (2, 5, 10):
+        text = SYSTEM.format(fmu=source_fmu).replace('[components.src]\n', f'[components.src]\nmacro_step = {r * 1e-5!r}\n')
+        text = text.replace("output_interval = 1.0e-5", "output_interval = 1.0e-4")
+        s = run_system(load_system_text(text), tmp_path / str(r), progress=False)
+        assert s.status == "completed", s.message
+        res = load_results(tmp_path / str(r))
+        k = np.searchsorted(ref["time"], res["time"] - 1e-12)
+        e_om = np.max(np.abs(res["rotor.omega"] - ref["rotor.omega"][k])) / np.ptp(ref["rotor.omega"])
+        x, xr = res["rotor.compressor_nose.x"], ref["rotor.compressor_nose.x"][k]
+        errs[r] = (e_om, np.sqrt(np.mean((x - xr) ** 2) / np.mean(xr ** 2)))
+    # (relative to the speed's range over the run; at r = 10 the 2 kHz torque ripple has 5 samples a period)
+    assert errs[2][0] < errs[5][0] < errs[10][0] < 0.1, errs
+    assert errs[2][1] < errs[5][1] < errs[10][1] < 1e-3, errs

@@ -45,11 +45,12 @@ import numpy as np
 
 from orchestrator.cosim.algorithms import STEPS, History
 from orchestrator.cosim.fmu_runner import FmuCallError, builtin_fmu
+from orchestrator.cosim.multirate import multirate_steps
 from orchestrator.cosim.plan import CouplingError, System, build_plans
 from orchestrator.cosim.results import ResultWriter
 from orchestrator.cosim.step_control import controlled_steps
 from orchestrator.cosim.summary import SUMMARY_FINAL, SUMMARY_MAX, RunSummary
-from orchestrator.cosim.system_file import BUILTIN_FMUS, SystemDefinition, fmu_options
+from orchestrator.cosim.system_file import BUILTIN_FMUS, SystemDefinition, component_rates, fmu_options
 
 __all__ = ["CouplingError", "RunSummary", "SUMMARY_FINAL", "SUMMARY_MAX", "resolve_fmu_paths", "run_system"]
 
@@ -128,6 +129,7 @@ def run_system(definition: SystemDefinition, out_dir, *, stop_time=None, macro_s
     """
     wall0 = _time.perf_counter()
     d = definition.with_overrides(stop_time=stop_time, macro_step=macro_step)
+    component_rates(d)  # (multi-rate settings against an overridden macro_step)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     if paths is None:
@@ -362,7 +364,10 @@ def _loop(sysm: System, d: SystemDefinition, writer: ResultWriter, progress: boo
         loop0 = bar.last = _pc()
         if sigint.flag:
             raise KeyboardInterrupt
-        if not m.step_control:
+        if max(component_rates(d).values()) > 1:
+            multirate_steps(sim, sysm, plans, m.extrapolation, hist, record, bar, sigint, clock,
+                            lambda t1: [sysm.check_finite(n, t1) for n in sysm.order])
+        elif not m.step_control:
             _fixed_steps(sim, m.extrapolation, macro_step, hist, record, bar, sigint, clock)
         else:
             clock.t, clock.steps, rejected = controlled_steps(

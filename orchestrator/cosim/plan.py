@@ -15,7 +15,7 @@ import numpy as np
 
 from fmu_bearing.bearing_params import effective_linearization
 from orchestrator.cosim.fmu_runner import FmuInstance, LoadedFmu
-from orchestrator.cosim.system_file import FEEDBACK_KINDS, SystemDefinition
+from orchestrator.cosim.system_file import FEEDBACK_KINDS, SystemDefinition, component_rates
 
 
 class CouplingError(ValueError):
@@ -24,7 +24,16 @@ class CouplingError(ValueError):
 
 def gauss_seidel_order(definition: SystemDefinition) -> list[str]:
     """The [master] order, else a topological sort of the non-feedback connections, ties and
-    cycles broken by file order."""
+    cycles broken by file order; in a multi-rate run the slower components come first (stable:
+    the order within one macro step is kept)."""
+    order = _single_rate_order(definition)
+    rates = component_rates(definition)
+    if max(rates.values()) > 1:
+        order = sorted(order, key=lambda n: -rates[n])
+    return order
+
+
+def _single_rate_order(definition: SystemDefinition) -> list[str]:
     if definition.master.order:
         return list(definition.master.order)
     names = list(definition.components)

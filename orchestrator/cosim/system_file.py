@@ -39,6 +39,8 @@ DEFAULT_SYSTEM_FILE = Path(__file__).resolve().parents[1] / "data" / "default_tu
 BUILTIN_FMUS = {"FloatingRingBearing": "bearing", "FlexibleRotor": "rotor"}
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
+#: How a slower component's outputs reach faster ones (multi-rate, docs/system_file.md).
+RATE_COUPLINGS = ("interpolate", "hold")
 ESTIMATORS = ("extrapolation", "doubling")
 
 #: Channels recorded when [output] channels is not given, per kind of component.
@@ -63,6 +65,8 @@ class ComponentSpec:
     station: str | None = None    # bearing station on the rotor (auto-wiring)
     rotor: str | None = None      # the rotor component of that station
     housing: str | None = None    # structure component that carries this bearing's housing
+    macro_step: float | None = None   # its own macro step [s] (multi-rate); None = the system's
+    rate_coupling: str | None = None  # how its outputs reach faster components; None = [master]'s
 
     @property
     def builtin(self) -> bool:
@@ -108,6 +112,7 @@ class MasterSettings:
     min_step: float = 1e-7
     max_step: float = 1e-4
     estimator: str = "extrapolation"
+    rate_coupling: str = "interpolate"   # multi-rate default, see RATE_COUPLINGS
 
 
 @dataclass(frozen=True)
@@ -194,9 +199,9 @@ def split_variable(ref: str, where: str, components) -> tuple[str, str]:
 # ---------------------------------------------------------------------------------- parsing
 
 _TOP = ("title", "components", "connection", "simulation", "master", "output")
-_COMPONENT = ("fmu", "parameters", "station", "rotor", "housing")
+_COMPONENT = ("fmu", "parameters", "station", "rotor", "housing", "macro_step", "rate_coupling")
 _SIM = ("start_time", "stop_time", "macro_step", "output_interval")
-_MASTER = ("algorithm", "extrapolation", "linear_implicit", "order", "step_control")
+_MASTER = ("algorithm", "extrapolation", "linear_implicit", "order", "step_control", "rate_coupling")
 _STEP = ("enabled", "tolerance", "min_step", "max_step", "estimator")
 _OUTPUT = ("channels",)
 
@@ -224,7 +229,9 @@ def load_system_text(text: str, name: str = "<string>", base_dir=None, _path=Non
     master = _master(doc, components, simulation.macro_step)
     conns = _connections(doc, components)
     channels, default = _channels(doc, components)
-    return SystemDefinition(_path, text, title, components, conns, simulation, master, channels, default)
+    d = SystemDefinition(_path, text, title, components, conns, simulation, master, channels, default)
+    component_rates(d)  # check the multi-rate settings now, with the file's macro_step
+    return d
 
 
 def _components(doc: dict, base: Path) -> dict:
@@ -280,7 +287,13 @@ def _components(doc: dict, base: Path) -> dict:
                 raise ValueError(f"{key} in {where} must be a name (letters, digits, underscore), got {v!r}")
         if rotor is not None and station is None:
             raise ValueError(f"rotor in {where} needs station (the bearing station on that rotor)")
-        components[cname] = ComponentSpec(cname, fmu, clean, station, rotor, housing)
+        hc = cdoc.get("macro_step")
+        if hc is not None:
+            hc = _positive_number(hc, "macro_step", where)
+        rc = cdoc.get("rate_coupling")
+        if rc is not None and rc not in RATE_COUPLINGS:
+            raise ValueError(f"rate_coupling in {where} must be one of {RATE_COUPLINGS}, got {rc!r}")
+        components[cname] = ComponentSpec(cname, fmu, clean, station, rotor, housing, hc, rc)
     return components
 
 
@@ -304,7 +317,8 @@ def _resolve_rotors(components: dict) -> dict:
         if c.housing is not None:
             if c.housing not in components or c.housing == c.name:
                 raise ValueError(f"housing = {c.housing!r} in [components.{c.name}] is not another component")
-        resolved[c.name] = ComponentSpec(c.name, c.fmu, c.parameters, c.station, r, c.housing)
+        resolved[c.name] = ComponentSpec(c.name, c.fmu, c.parameters, c.station, r, c.housing,
+                                         c.macro_step, c.rate_coupling)
     seen = {}
     for c in resolved.values():
         if c.station is not None:
@@ -375,8 +389,55 @@ def _master(doc: dict, components: dict, h: float) -> MasterSettings:
         raise ValueError(f"estimator in [master.step_control] must be one of {ESTIMATORS}, got {est!r}")
     if enabled and algorithm == "gauss-seidel" and est == "extrapolation":
         pass  # fine: the estimate compares extrapolated and computed coupling outputs
-    master = MasterSettings(algorithm, int(extrap), li, tuple(order), enabled, tol, hmin, hmax, est)
+    rc = mdoc.get("rate_coupling", dm.rate_coupling)
+    if rc not in RATE_COUPLINGS:
+        raise ValueError(f"rate_coupling in [master] must be one of {RATE_COUPLINGS}, got {rc!r}")
+    master = MasterSettings(algorithm, int(extrap), li, tuple(order), enabled, tol, hmin, hmax, est, rc)
     return master
+
+
+def component_rates(d: SystemDefinition) -> dict:
+    """Component -> its macro step as a whole number of system macro steps (1 = the system's).
+
+    A ValueError names the component whose ``macro_step`` is not an integer multiple of the
+    system's, and the settings multi-rate runs need (Gauss-Seidel, a fixed step, an output
+    interval that is a multiple of every component's macro step, nested rates on every
+    connection between two slowed components)."""
+    sim, m = d.simulation, d.master
+    h = sim.macro_step
+    rates = {}
+    for c in d.components.values():
+        if c.macro_step is None:
+            rates[c.name] = 1
+            continue
+        ratio = c.macro_step / h
+        r = round(ratio)
+        if r < 1 or abs(ratio - r) > 1e-9 * ratio:
+            raise ValueError(f"macro_step = {c.macro_step:g} s in [components.{c.name}] must be an integer "
+                             f"multiple of the system's macro_step = {h:g} s ([simulation]); it is "
+                             f"{ratio:.6g} times it")
+        rates[c.name] = int(r)
+    slowed = sorted(n for n, r in rates.items() if r > 1)
+    if not slowed:
+        return rates
+    first = f"macro_step in [components.{slowed[0]}] (a multi-rate run)"
+    if m.algorithm != "gauss-seidel":
+        raise ValueError(f"{first} needs [master] algorithm = 'gauss-seidel', got {m.algorithm!r}")
+    if m.step_control:
+        raise ValueError(f"{first} needs fixed macro steps: remove [master.step_control]")
+    every = max(1, int(round(sim.output_interval / h)))
+    for n in slowed:
+        if every % rates[n]:
+            raise ValueError(f"output_interval = {sim.output_interval:g} s ([simulation]) must be a multiple "
+                             f"of macro_step = {d.components[n].macro_step:g} s of [components.{n}] (the "
+                             f"results are recorded when every component has reached the output time)")
+    for cn in d.connections:
+        a, b = sorted((rates[cn.src_component], rates[cn.dst_component]))
+        if b % a:
+            raise ValueError(f"connection {cn.src} -> {cn.dst}: the macro steps of {cn.src_component!r} and "
+                             f"{cn.dst_component!r} ({rates[cn.src_component]} and {rates[cn.dst_component]} "
+                             f"system steps) must be multiples of one another")
+    return rates
 
 
 def _connections(doc: dict, components: dict) -> list:
