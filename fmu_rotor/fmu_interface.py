@@ -207,7 +207,9 @@ FloatingRingBearing (compressor side)         FlexibleRotor
   journal.omega                                 &lt;-  omega
   journal.Fx, journal.Fy                        -&gt;  compressor_bearing.Fx, .Fy
   journal.dFx_dx ... journal.dFy_dvy            -&gt;  compressor_bearing.dFx_dx ... .dFy_dvy
-(the same for the turbine side with turbine_bearing.*)
+  journal.torque                                -&gt;  compressor_bearing.torque   (speed_source = "torque")
+(the same for the turbine side with turbine_bearing.*; with speed_source = "torque" the host
+also drives turbine.torque and compressor.torque)
 </pre>
 """
 
