@@ -19,7 +19,11 @@ logarithmic decrements.  Here:
   natural frequency ``|lambda|`` (as fmu_rotor.modal);
 * threshold of instability: the lowest speed at which the largest real part of all eigenvalues
   crosses zero (for an oscillating mode: its log decrement crosses 0), bracketed on the speed
-  grid and refined by Brent's method.
+  grid and refined by Brent's method;
+* mode tracking: ``StabilityMap.tracked`` follows the first ``n_modes`` modes of the lowest
+  speed over the grid by the MAC of the eigenvectors of neighbouring speeds (Hungarian
+  assignment, fmu_rotor.mode_tracking), so that one track is one physical mode;
+  ``SpeedPoint.modes`` stays ordered by |lambda| at each speed.
 """
 from __future__ import annotations
 
@@ -35,6 +39,7 @@ from fmu_bearing.static.coefficients import bearing_coefficients
 from fmu_bearing.static.equilibrium import FilmModel, bearing_equilibrium
 
 from fmu_rotor.assembly import ReducedModel
+from fmu_rotor.mode_tracking import track_modes
 from fmu_rotor.modal import linear_model
 from fmu_rotor.rotor_file import Gravity, RotorDefinition
 
@@ -80,22 +85,27 @@ class StabilityMap:
     unstable_from_start: bool             # unstable already at the lowest speed
     threshold_mode: StabilityMode | None  # the mode that crosses zero first
     title: str = ""
+    tracked: list | None = None           # per speed: StabilityMode per track (None: no mode)
+    tracking_mac: np.ndarray | None = None  # (n_speeds, n_tracks) MAC of each tracking step
 
-    def log_dec(self, n_modes: int | None = None) -> np.ndarray:
-        n = n_modes or max(len(p.modes) for p in self.points)
-        out = np.full((len(self.points), n), np.nan)
-        for i, p in enumerate(self.points):
-            for k, m in enumerate(p.modes[:n]):
-                out[i, k] = m.log_dec
+    def _table(self, attr, n_modes, tracked):
+        rows = self.tracked if tracked and self.tracked is not None else [p.modes for p in self.points]
+        n = n_modes or max(len(r) for r in rows)
+        out = np.full((len(rows), n), np.nan)
+        for i, r in enumerate(rows):
+            for k, m in enumerate(r[:n]):
+                if m is not None:
+                    out[i, k] = getattr(m, attr)
         return out
 
-    def frequency_hz(self, n_modes: int | None = None) -> np.ndarray:
-        n = n_modes or max(len(p.modes) for p in self.points)
-        out = np.full((len(self.points), n), np.nan)
-        for i, p in enumerate(self.points):
-            for k, m in enumerate(p.modes[:n]):
-                out[i, k] = m.frequency_hz
-        return out
+    def log_dec(self, n_modes: int | None = None, tracked: bool = False) -> np.ndarray:
+        """(n_speeds, n_modes) log decrements: modes by |lambda| at each speed, or, with
+        ``tracked``, along the MAC tracks (column k = one physical mode)."""
+        return self._table("log_dec", n_modes, tracked)
+
+    def frequency_hz(self, n_modes: int | None = None, tracked: bool = False) -> np.ndarray:
+        """(n_speeds, n_modes) damped natural frequencies [Hz], as :meth:`log_dec`."""
+        return self._table("frequency_hz", n_modes, tracked)
 
     def growth_efolds(self, acceleration: float) -> np.ndarray:
         """Accumulated e-folds ``N(Omega_k) = int sigma_max dt`` of the least stable eigenvalue
@@ -118,6 +128,8 @@ class StabilityMap:
             "unstable_from_start": self.unstable_from_start,
             "threshold_mode": None if self.threshold_mode is None else self.threshold_mode.as_dict(),
             "points": [p.as_dict() for p in self.points],
+            "tracked_modes": None if self.tracked is None else [
+                [None if m is None else m.as_dict() for m in row] for row in self.tracked],
         }
 
 
@@ -278,7 +290,9 @@ class _Analysis:
     def _linear(self, coeffs):
         return [LinearBearing.from_coefficients(bc, fm.m_ring) for bc, fm in zip(coeffs, self.films)]
 
-    def point(self, speed, with_modes=True):
+    def eigen(self, speed):
+        """(eigenvalues, eigenvectors of the DOFs rotor + rings, ring DOF indices per station,
+        bearing coefficients) of the system linearized at ``speed`` [rad/s]."""
         speed = float(speed)
         coeffs = []
         for load, fm in zip(self.loads, self.films):
@@ -286,8 +300,23 @@ class _Analysis:
             coeffs.append(bearing_coefficients(fm, eq, self.step))
         M, C, K, rings = system_matrices(self.model, speed, self._linear(coeffs))
         lam, vec = _eigen(M, C, K)
+        return lam, vec, rings, coeffs
+
+    def point(self, speed, with_modes=True, pool=None):
+        """SpeedPoint at ``speed``; ``pool`` (a list) receives (all oscillating StabilityModes by
+        |lambda|, their eigenvectors) for the mode tracking."""
+        speed = float(speed)
+        lam, vec, rings, coeffs = self.eigen(speed)
         max_re = float(lam.real.max())
-        modes = _modes(self.model, speed, lam, vec, rings, self.n_modes) if with_modes else []
+        modes = []
+        if with_modes:
+            every = _modes(self.model, speed, lam, vec, rings, lam.size)
+            modes = every[:self.n_modes]
+            if pool is not None:
+                scale = np.abs(lam).max() if lam.size else 1.0
+                keep = lam.imag > 1e-9 * scale
+                order = np.argsort(np.abs(lam[keep]), kind="stable")
+                pool.append((every, vec[:, keep][:, order]))
         names = self.definition.station_names
         return SpeedPoint(speed=speed, bearings=dict(zip(names, coeffs)), modes=modes, max_real=max_re)
 
@@ -323,9 +352,9 @@ def stability_map(definition: RotorDefinition, bearing_parameters: dict, speeds,
     films, no load); ``step`` the relative finite-difference step of the film coefficients."""
     sp = _check_speeds(speeds)
     an = _Analysis(definition, bearing_parameters, gravity, n_modes, step)
-    points = []
+    points, pools = [], []
     for i, s in enumerate(sp):
-        points.append(an.point(s))
+        points.append(an.point(s, pool=pools))
         if progress:
             progress(i + 1, sp.size)
     growth = np.array([p.max_real for p in points])
@@ -344,52 +373,20 @@ def stability_map(definition: RotorDefinition, bearing_parameters: dict, speeds,
             else:
                 threshold = lo + (hi - lo) * (-growth[k - 1]) / (growth[k] - growth[k - 1])
             mode = an.unstable_mode(min(hi, threshold * (1 + 1e-3)))
+    index, mac = track_modes([v for _, v in pools], [np.array([m.eigenvalue for m in ms]) for ms, _ in pools],
+                             n_modes)
+    tracked = [[pools[i][0][c] if c >= 0 else None for c in index[i]] for i in range(len(pools))]
     return StabilityMap(speeds=sp, points=points,
                         loads={s: an.loads[i].copy() for i, s in enumerate(definition.station_names)},
                         gravity=an.gravity, threshold=threshold, unstable_from_start=from_start,
-                        threshold_mode=mode, title=definition.title)
+                        threshold_mode=mode, title=definition.title, tracked=tracked, tracking_mac=mac)
 
 
-def plot_stability_map(smap: StabilityMap, path, n_modes: int | None = None) -> None:
-    """Log decrement ([Bin] Fig. 4) and damped frequency (Fig. 5) of the first modes."""
-    import matplotlib
+def plot_stability_map(smap: StabilityMap, path, n_modes: int | None = None, speed_unit: str = "rpm") -> None:
+    """Write :func:`orchestrator.analysis.campbell_plots.stability_map_figure` to ``path``."""
+    from .campbell_plots import stability_map_figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    rpm = smap.speeds * 30.0 / math.pi
-    ld = smap.log_dec(n_modes)
-    fq = smap.frequency_hz(n_modes)
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7.5, 7.5), sharex=True)
-    # modes are numbered by rising |lambda| at each speed (no tracking): markers, no lines
-    for k in range(ld.shape[1]):
-        a1.plot(rpm, ld[:, k], ls="none", marker="o", ms=3.5, label=f"mode {k + 1}")
-        a2.plot(rpm, fq[:, k] * 60.0, ls="none", marker="o", ms=3.5)
-    a1.axhline(0.0, color="k", lw=0.8)
-    finite = ld[np.isfinite(ld)]
-    if finite.size:
-        lo = min(float(finite.min()), 0.0)
-        hi = min(float(finite.max()), 3.0)       # strongly damped modes are clipped
-        a1.set_ylim(lo - 0.1 * (hi - lo) - 0.05, hi + 0.1 * (hi - lo) + 0.05)
-    a2.plot(rpm, rpm, "k--", lw=0.8, label="1x")
-    a2.plot(rpm, 0.5 * rpm, "k:", lw=0.8, label="0.5x")
-    if smap.threshold is not None:
-        t = smap.threshold * 30.0 / math.pi
-        lab = ("unstable from the lowest speed" if smap.unstable_from_start
-               else f"threshold {t:,.0f} rpm")
-        for a in (a1, a2):
-            a.axvline(t, color="r", lw=1.0, ls="--", label=lab if a is a1 else None)
-    a1.set_ylabel("logarithmic decrement [-]")
-    a1.set_title((smap.title or "stability map") + f"  (g = {smap.gravity:g} m/s$^2$)", fontsize=10)
-    a1.legend(fontsize=8, ncol=2)
-    a1.grid(alpha=0.3)
-    a2.set_xlabel("shaft speed [rpm]")
-    a2.set_ylabel("damped natural frequency [cpm]")
-    a2.legend(fontsize=8)
-    a2.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    stability_map_figure(smap, speed_unit=speed_unit, n_modes=n_modes).savefig(path, dpi=120)
 
 
 # ---------------------------------------------------------------------------------- system files
@@ -421,6 +418,38 @@ def system_stability_inputs(system):
     return definition, bearings, abs(top)
 
 
+def system_gravity(system) -> float:
+    """Gravity g [m/s^2] along -y of a parsed system file, the one the run uses: its rotor
+    file's ``[gravity]`` (absent: 0) acts on the rotor, each FloatingRingBearing's ``gravity``
+    parameter (default of bearing_params: 0) on its ring.  They must agree (a run with gravity
+    on the rotor but not on the rings, or the reverse, has no single static load case to
+    linearize about): a clear error otherwise, naming the values."""
+    from fmu_bearing.bearing_params import PARAMETER_DEFAULTS
+    from fmu_rotor.rotor_file import DEFAULT_ROTOR_FILE, load_rotor_file
+
+    comps = system.components
+    rotor = next((c for c in comps.values() if c.fmu == "FlexibleRotor"), None)
+    if rotor is None:
+        raise ValueError("the system has no FlexibleRotor component")
+    definition = load_rotor_file(dict(rotor.parameters).get("rotor_file") or DEFAULT_ROTOR_FILE)
+    gx, gy = definition.gravity.vector
+    if gx != 0.0 or gy > 0.0:
+        raise ValueError(f"the rotor file's gravity {definition.gravity.vector} m/s^2 is not along -y: "
+                         f"the linear analysis loads the bearings along -y only (give --gravity)")
+    g_rotor = -float(gy)
+    found = {f"rotor {rotor.name} (rotor file [gravity])": g_rotor}
+    for c in comps.values():
+        if c.fmu == "FloatingRingBearing":
+            g = dict(c.parameters).get("gravity", PARAMETER_DEFAULTS["gravity"])
+            found[f"bearing {c.name} (parameter gravity)"] = float(g)
+    if len(set(found.values())) > 1:
+        listing = ", ".join(f"{k} = {v:g}" for k, v in found.items())
+        raise ValueError(f"gravity differs between the system's components ({listing} m/s^2): the rotor "
+                         f"file's [gravity] g and every bearing's gravity parameter must be equal (or "
+                         f"give --gravity to linearize with another value)")
+    return g_rotor
+
+
 def system_runup_acceleration(system) -> float | None:
     """Constant acceleration [rad/s^2] of the system's FlexibleRotor run-up (None if it holds
     its speed), from its speed.* parameters or the rotor file's [speed]."""
@@ -440,4 +469,4 @@ def system_runup_acceleration(system) -> float | None:
 __all__ = ["StabilityMap", "StabilityMode", "SpeedPoint", "LinearBearing", "system_matrices",
            "system_modes", "stability_map", "static_journal_loads",
            "plot_stability_map", "system_stability_inputs",
-           "system_runup_acceleration", "STANDARD_GRAVITY"]
+           "system_runup_acceleration", "system_gravity", "STANDARD_GRAVITY"]

@@ -61,28 +61,93 @@ def cmd_modal(args) -> int:
     return 0
 
 
+def _is_system_file(path) -> bool:
+    """A system file has [components]; a rotor file has [shaft]."""
+    import tomllib
+
+    try:
+        with open(path, "rb") as fh:
+            doc = tomllib.load(fh)
+    except OSError as exc:
+        raise ValueError(f"{path}: cannot be read: {exc.strerror or exc}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"{path}: not valid TOML: {exc}") from None
+    return "components" in doc
+
+
 def cmd_campbell(args) -> int:
+    """Campbell diagram of a rotor file (its linear [[bearing]] coefficients) or of a system file
+    (``--bearings frb``, default: the floating ring bearings linearized as in ``stability``;
+    ``--bearings linear``: its rotor file's coefficients), modes tracked by MAC."""
     import numpy as np
 
-    from fmu_rotor.campbell import campbell_data, plot_campbell
+    from orchestrator.analysis.campbell import campbell_frb, campbell_linear
+    from orchestrator.analysis.campbell_plots import campbell_figure, mode_shapes_figure
     from fmu_rotor.rotor_file import load_rotor_file
 
-    definition = load_rotor_file(args.rotor_file)
-    if args.max_speed is None:
+    suffix = Path(args.plot).suffix.lower()
+    if suffix not in (".png", ".pdf", ".svg"):
+        raise ValueError(f"--plot: file must end in .png, .pdf or .svg, got '{args.plot}'")
+    points = _positive_int(args.points, "--points")
+    n = _positive_int(args.modes, "--modes")
+    system = None
+    if _is_system_file(args.file):
+        from orchestrator.cosim.system_file import load_system_file
+        from orchestrator.analysis.stability_map import system_stability_inputs
+
+        system = load_system_file(args.file)
+        definition, bearing_params, top = system_stability_inputs(system)
+        bearings = args.bearings or "frb"
+    else:
+        definition = load_rotor_file(args.file)
         top = max(abs(definition.speed.end_speed), abs(definition.speed.start_speed))
+        bearings = args.bearings or "linear"
+        if bearings == "frb":
+            raise ValueError(f"--bearings frb needs a system file (with FloatingRingBearing components); "
+                             f"{args.file} is a rotor file")
+    if args.max_speed is None:
         max_speed = top if top > 0 else 31416.0
     else:
         max_speed = float(args.max_speed)
     if not (math.isfinite(max_speed) and max_speed > 0):
         raise ValueError(f"--max-speed must be > 0 rad/s, got {args.max_speed!r}")
-    points = _positive_int(args.points, "--points")
-    n = _positive_int(args.modes, "--modes")
-    suffix = Path(args.plot).suffix.lower()
-    if suffix not in (".png", ".pdf", ".svg"):
-        raise ValueError(f"--plot: file must end in .png, .pdf or .svg, got '{args.plot}'")
-    data = campbell_data(definition, np.linspace(0.0, max_speed, max(points, 2)), n)
-    plot_campbell(data, args.plot, title=definition.title)
-    print(f"wrote {args.plot}")
+    if bearings == "frb":
+        # a film carries no static load at rest: the grid starts at max_speed / points
+        speeds = np.linspace(max_speed / max(points, 2), max_speed, max(points, 2))
+        g = _system_g(system, args.gravity)
+        data = campbell_frb(definition, bearing_params, speeds, gravity=g, n_modes=n)
+    else:
+        data = campbell_linear(definition, np.linspace(0.0, max_speed, max(points, 2)), n)
+    campbell_figure(data, speed_unit=args.speed_unit).savefig(args.plot, dpi=120)
+    written = [args.plot]
+    shape_speed = data.speeds[-1] if args.shape_speed is None else float(args.shape_speed)
+    shapes = Path(args.plot).with_name(Path(args.plot).stem + "_mode_shapes" + suffix)
+    mode_shapes_figure(data, shape_speed, n_modes=min(n, 4), speed_unit=args.speed_unit).savefig(shapes, dpi=120)
+    written.append(str(shapes))
+    doc = data.as_dict()
+    doc["source_file"] = Path(args.file).name
+    js = Path(args.plot).with_suffix(".json")
+    with open(js, "w", encoding="utf-8") as fh:
+        json.dump(doc, fh, indent=1)
+    written.append(str(js))
+    what = ("floating ring bearings linearized at each speed (inner and outer film, ring as a DOF), "
+            f"g = {data.gravity:g} m/s^2" if bearings == "frb" else "the rotor file's linear bearing coefficients")
+    print(f"Campbell diagram: {Path(args.file).name}, {len(data.speeds)} speeds up to "
+          f"{data.speeds[-1] * 30 / math.pi:,.0f} rpm, {n} modes tracked by MAC; {what}")
+    crit = data.critical_speeds(1.0)
+    if crit:
+        for cs in crit:
+            print(f"  critical speed (forward mode {cs['mode']} crosses 1x): {cs['speed_rpm']:,.0f} rpm "
+                  f"= {cs['frequency_hz']:.1f} Hz, log dec {cs['log_dec']:.3f}")
+    else:
+        print("  no forward mode crosses 1x in the speed range")
+    # the step from rest has MAC ~0.5 (degenerate pairs there): not counted
+    first = 2 if data.speeds[0] == 0.0 else 1
+    low = np.nanmin(data.mac[first:]) if len(data.speeds) > first else 1.0
+    if low < 0.5:
+        print(f"  note: lowest MAC between neighbouring speeds {low:.2f}: the speed grid may be too coarse "
+              f"for the tracking (raise --points)")
+    print("wrote " + ", ".join(written))
     return 0
 
 
@@ -109,11 +174,23 @@ def _speed_grid(text, top: float):
     return np.array(_speeds(text))
 
 
+def _system_g(system, override):
+    """--gravity if given, else the system's own gravity (rotor file [gravity] = rings' gravity)."""
+    from orchestrator.analysis.stability_map import system_gravity
+
+    if override is None:
+        return system_gravity(system)
+    g = float(override)
+    if not (math.isfinite(g) and g >= 0.0):
+        raise ValueError(f"--gravity must be a finite number >= 0 m/s^2, got {override!r}")
+    return g
+
+
 def cmd_stability(args) -> int:
     import numpy as np
     from orchestrator.cosim.system_file import DEFAULT_SYSTEM_FILE, load_system_file
 
-    from orchestrator.analysis.stability_map import (STANDARD_GRAVITY, plot_stability_map, stability_map,
+    from orchestrator.analysis.stability_map import (plot_stability_map, stability_map,
                                 system_runup_acceleration, system_stability_inputs)
 
     path = Path(args.system_file) if args.system_file else DEFAULT_SYSTEM_FILE
@@ -121,18 +198,7 @@ def cmd_stability(args) -> int:
     definition, bearings, top = system_stability_inputs(system)
     speeds = _speed_grid(args.speeds, top)
     n = _positive_int(args.modes, "--modes")
-    if args.gravity is not None:
-        g = float(args.gravity)
-    elif definition.gravity.enabled:
-        gx, gy = definition.gravity.vector
-        if gx != 0.0 or gy > 0.0:
-            raise ValueError(f"the rotor file's gravity {definition.gravity.vector} is not along -y; "
-                             f"give --gravity")
-        g = -gy
-    else:
-        g = STANDARD_GRAVITY
-    if not (math.isfinite(g) and g >= 0.0):
-        raise ValueError(f"--gravity must be a finite number >= 0 m/s^2, got {args.gravity!r}")
+    g = _system_g(system, args.gravity)
     smap = stability_map(definition, bearings, speeds, gravity=g, n_modes=n)
     out = Path(args.out) if args.out else Path("results") / (path.stem + "_stability")
     out.mkdir(parents=True, exist_ok=True)
@@ -149,7 +215,8 @@ def cmd_stability(args) -> int:
         for ext in (".png", ".pdf"):
             plot_stability_map(smap, out / ("stability_map" + ext), n)
     print(f"stability map: {path.name}, {len(speeds)} speeds "
-          f"{speeds[0] * 30 / math.pi:.0f} .. {speeds[-1] * 30 / math.pi:.0f} rpm, g = {g:g} m/s^2")
+          f"{speeds[0] * 30 / math.pi:.0f} .. {speeds[-1] * 30 / math.pi:.0f} rpm, g = {g:g} m/s^2 "
+          + ("(--gravity)" if args.gravity is not None else "(the system's: rotor file [gravity], rings' gravity)"))
     for st, load in smap.loads.items():
         print(f"  static load on {st}: ({load[0]:.4g}, {load[1]:.4g}) N")
     if smap.threshold is None:
@@ -188,11 +255,25 @@ def register(subparsers) -> None:
     p.add_argument("--format", choices=("table", "json"), default="table")
     p.set_defaults(func=cmd_modal)
 
-    c = subparsers.add_parser("campbell", help="draw the Campbell diagram of a rotor file")
-    c.add_argument("rotor_file", metavar="ROTOR_FILE")
+    c = subparsers.add_parser(
+        "campbell", help="Campbell diagram of a rotor file or of a system with its floating ring bearings",
+        description="Damped natural frequencies against shaft speed, modes tracked by MAC, forward "
+                    "critical speeds (1x crossings) marked and listed, log decrements, mode shapes. "
+                    "ROTOR_FILE: the rotor file's linear [[bearing]] coefficients. SYSTEM_FILE: the "
+                    "floating ring bearings linearized at each speed as in 'frb-cosim stability' "
+                    "(--bearings frb, the default) or its rotor file's coefficients (--bearings linear). "
+                    "Writes FILE, FILE's stem + '_mode_shapes' and FILE's stem + '.json'.")
+    c.add_argument("file", metavar="ROTOR_FILE|SYSTEM_FILE")
+    c.add_argument("--bearings", choices=("frb", "linear"), default=None,
+                   help="bearing model: frb (system files' default) or linear (rotor files)")
     c.add_argument("--plot", required=True, metavar="FILE", help="output image (.png, .pdf, .svg)")
     c.add_argument("--max-speed", default=None, type=float,
-                   help="highest speed in rad/s (default: the file's [speed] end speed)")
+                   help="highest speed in rad/s (default: the run-up's end speed)")
+    c.add_argument("--speed-unit", choices=("rpm", "hz"), default="rpm", help="speed axis unit (default rpm)")
+    c.add_argument("--shape-speed", default=None, type=float, metavar="RAD_S",
+                   help="speed of the mode-shape plot in rad/s (default: the highest speed)")
+    c.add_argument("--gravity", default=None, type=float, metavar="G",
+                   help="--bearings frb: gravity along -y in m/s^2 (default: the system's own)")
     c.add_argument("--points", default=41, help="number of speeds (default 41)")
     c.add_argument("--modes", default=8, help="number of modes (default 8)")
     c.set_defaults(func=cmd_campbell)
@@ -209,8 +290,9 @@ def register(subparsers) -> None:
                     help="speeds in rad/s: comma list or START:STOP:N (default: 40 speeds up to the "
                          "run-up end speed)")
     st.add_argument("--gravity", default=None, type=float, metavar="G",
-                    help="gravity along -y in m/s^2 for the static loads (default: the rotor file's, "
-                         "else 9.80665; 0 = unloaded, concentric films)")
+                    help="gravity along -y in m/s^2 for the static loads (default: the system's own, "
+                         "i.e. its rotor file's [gravity], which must equal every bearing's gravity "
+                         "parameter; none = 0 = unloaded, concentric films)")
     st.add_argument("--modes", default=6, help="number of modes reported per speed (default 6)")
     st.add_argument("--out", default=None, metavar="DIR",
                     help="output directory (default: results/<system name>_stability)")
