@@ -161,3 +161,35 @@ def test_system_gravity_is_the_runs_gravity(tmp_path):
         system_gravity(load_system_file(bad))
     from orchestrator.cli.main import main
     assert main(["stability", str(bad), "--speeds", "2000", "--no-plot", "--out", str(tmp_path / "s")]) == 2
+    # the default case: run and stability have the same gravity (rotor file and both rings)
+    from orchestrator.cosim.system_file import DEFAULT_SYSTEM_FILE
+    assert system_gravity(load_system_file(DEFAULT_SYSTEM_FILE)) == G
+
+
+def test_campbell_cli_system_and_rotor_files(tmp_path):
+    import json
+
+    from orchestrator.cli.main import main
+
+    png = tmp_path / "c.png"
+    assert main(["campbell", str(ROOT / "examples" / "default_turbocharger.toml"), "--plot", str(png),
+                 "--points", "3", "--modes", "4", "--speed-unit", "hz"]) == 0
+    doc = json.loads((tmp_path / "c.json").read_text())
+    assert doc["bearing_model"] == "frb" and doc["gravity_m_s2"] == G and len(doc["speeds_rpm"]) == 3
+    assert png.stat().st_size > 10000 and (tmp_path / "c_mode_shapes.png").stat().st_size > 10000
+    assert main(["campbell", DEFAULT_ROTOR_FILE, "--bearings", "frb", "--plot", str(png)]) == 2
+    assert main(["campbell", DEFAULT_ROTOR_FILE, "--plot", str(png), "--points", "3"]) == 0
+    assert json.loads((tmp_path / "c.json").read_text())["bearing_model"] == "linear"
+
+
+def test_whirl_summary_lists_the_ranges():
+    from orchestrator.analysis.runup import whirl_summary
+
+    sync = {"kind": "synchronous", "onset_speed_hz": 0.0, "end_speed_hz": 3333.3, "frequency_ratio": 1.0,
+            "bearing": "b", "amplitude_m": 1e-5}
+    res = {"speed_range_hz": [0.0, 3333.3], "ranges": [sync]}
+    assert whirl_summary(res).startswith("none: synchronous response only, 0 .. 199,998 rpm")
+    sub = dict(sync, kind="Sub1", onset_speed_hz=390.0, end_speed_hz=1300.0, frequency_ratio=0.637,
+               amplitude_m=5.5e-6)
+    res["ranges"].append(sub)
+    assert whirl_summary(res) == "Sub1 0.637x from 23,400 to 78,000 rpm (b, 5.5 um)"

@@ -45,7 +45,7 @@ def campbell_figure(c, speed_unit: str = "rpm", orders=(1.0, 0.5), max_frequency
     red, order lines, forward critical speeds (1x crossings) as black diamonds listed in the
     legend; below, the log decrement of the same modes (``log_dec_panel``)."""
     fac, xlabel = _speed_unit(speed_unit)
-    fig = _figure((8.0, 8.0 if log_dec_panel else 5.5))
+    fig = _figure((10.0, 8.0 if log_dec_panel else 5.5))
     if log_dec_panel:
         ax, bx = fig.subplots(2, 1, sharex=True, height_ratios=(2.2, 1.0))
     else:
@@ -88,7 +88,7 @@ def campbell_figure(c, speed_unit: str = "rpm", orders=(1.0, 0.5), max_frequency
     g = f", g = {c.gravity:g} m/s$^2$" if c.bearing_model == "frb" else ""
     ax.set_title(f"Campbell diagram: {c.title or 'rotor'}\n{what}{g}", fontsize=10)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, ncol=2, loc="upper left")
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     if bx is not None:
         bx.axhline(0.0, color="k", lw=0.8)
         ld = c.log_dec[np.isfinite(c.log_dec)]
@@ -106,9 +106,11 @@ def campbell_figure(c, speed_unit: str = "rpm", orders=(1.0, 0.5), max_frequency
 
 def mode_shapes_figure(c, speed: float, n_modes: int = 4, speed_unit: str = "rpm"):
     """Mode shapes of the first ``n_modes`` tracked modes at the grid speed nearest ``speed``
-    [rad/s]: x and y deflection along the shaft (real parts, scaled so the largest node
-    translation is 1), the bearing stations as dotted lines and, for floating ring bearings,
-    the ring's deflection as a marker at its station."""
+    [rad/s]: the whirl component of the mode's sense along the shaft, ``w = x + i y`` (forward)
+    or ``x - i y`` (backward) per node, scaled by its largest node value (so 1 there, and a
+    sign change is a node of the shape): real part solid, imaginary part (the part out of phase,
+    from damping) dashed; the bearing stations as dotted lines and, for floating ring bearings,
+    the ring's whirl in the same scale as a triangle at its station."""
     i = c.index_of_speed(speed)
     n = min(int(n_modes), c.n_modes)
     if n < 1:
@@ -125,19 +127,22 @@ def mode_shapes_figure(c, speed: float, n_modes: int = 4, speed_unit: str = "rpm
         if not np.all(np.isfinite(sh)):
             a.text(0.5, 0.5, "no mode tracked here", ha="center", transform=a.transAxes)
             continue
-        a.plot(z, sh[:, 0].real, "-o", color=col, ms=3, label="x")
-        a.plot(z, sh[:, 1].real, "--", color=col, lw=1.0, label="y")
+        sense = 1j if c.forward[i, k] else -1j
+        w = sh[:, 0] + sense * sh[:, 1]
+        ref = w[int(np.argmax(np.abs(w)))]
+        a.plot(z, (w / ref).real, "-o", color=col, ms=3, label="whirl, in phase")
+        a.plot(z, (w / ref).imag, "--", color=col, lw=1.0, label="out of phase")
         a.axhline(0.0, color="k", lw=0.6)
         for name, zs in c.stations.items():
             a.axvline(zs * 1e3, color="0.4", ls=":", lw=1.0)
         rs = c.ring_shapes[i, k]
         zs = np.array(list(c.stations.values())) * 1e3
         if np.all(np.isfinite(rs)):
-            a.plot(zs, rs[:, 0].real, "^", color="k", ms=6, label="ring x")
+            a.plot(zs, ((rs[:, 0] + sense * rs[:, 1]) / ref).real, "^", color="k", ms=6, label="ring")
         whirl = "forward" if c.forward[i, k] else "backward"
         a.set_title(f"mode {k + 1}: {c.frequency_hz[i, k]:.0f} Hz, {whirl}, log dec {c.log_dec[i, k]:.2f}",
                     fontsize=9)
-        a.set_ylabel("deflection [-]")
+        a.set_ylabel("whirl amplitude [-]")
         a.grid(alpha=0.3)
         if k == 0:
             a.legend(fontsize=7)

@@ -155,3 +155,18 @@ def format_table(result: dict) -> str:
     if not result["ranges"]:
         lines.append("(no speed ranges)")
     return "\n".join(lines)
+
+
+def whirl_summary(result: dict) -> str:
+    """One line for a run summary: which sub-synchronous (whirl) ranges the classification
+    found, with their speed range [rpm], frequency ratio and bearing; or that there were none."""
+    sub = [r for r in result["ranges"] if r["kind"] != "synchronous"]
+    lo, hi = (60.0 * v for v in result["speed_range_hz"])
+    if not sub:
+        return f"none: synchronous response only, {lo:,.0f} .. {hi:,.0f} rpm"
+    parts = []
+    for r in sub:
+        parts.append(f"{r['kind']} {r['frequency_ratio']:.3f}x from {60 * r['onset_speed_hz']:,.0f} to "
+                     f"{60 * r['end_speed_hz']:,.0f} rpm ({r['bearing']}, {1e6 * r['amplitude_m']:.2g} um)")
+    return "; ".join(parts)
+

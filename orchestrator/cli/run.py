@@ -5,10 +5,11 @@
 content-keyed build cache (reused across runs; ``--fmu-dir``, else ``$FRB_COSIM_BUILD_CACHE``,
 else ``~/.cache/frb-cosim/fmus``), runs the co-simulation (or, with ``--reference``, the
 monolithic reference of orchestrator.reference.monolithic), writes ``OUT/results.h5`` and the standard
-plots, and prints a summary. Without SYSTEM_FILE it runs the default turbocharger run-up
-(orchestrator/data/default_turbocharger.toml). Exit code 0 completed, 1 failed, 130 interrupted,
-2 for bad input, also for an OUT that another run is using (its lock, OUT/.frb-cosim.lock) or
-that holds an earlier run's results (replace them with ``--overwrite``).
+plots, and prints a summary (with the sub-synchronous whirl ranges that the run-up
+classification of orchestrator.analysis finds, or that there were none). Without SYSTEM_FILE it
+runs the default turbocharger run-up (orchestrator/data/default_turbocharger.toml). Exit code 0
+completed, 1 failed, 130 interrupted, 2 for bad input, also for an OUT that another run is using
+(its lock, OUT/.frb-cosim.lock) or that holds an earlier run's results (replace them with ``--overwrite``).
 
 ``frb-cosim export RESULTS_DIR [--csv FILE]`` writes the results as CSV (default
 RESULTS_DIR/results.csv).
@@ -98,8 +99,18 @@ def _run(args, path, definition, out) -> int:
         else:
             if files:
                 print("plots:           " + ", ".join(f.name for f in files))
+    whirl = None
+    if status in ("completed", "failed"):
+        try:
+            from orchestrator.analysis.runup import analyze, whirl_summary
+
+            whirl = whirl_summary(analyze(out))
+        except Exception as exc:  # noqa: BLE001 - the classification must not hide the run's result
+            whirl = f"not classified ({type(exc).__name__}: {exc})"
     if not args.reference:
         print(summary.format())
+    if whirl is not None:
+        print(f"whirl ranges:    {whirl}  (frb-cosim analyze {out} for the table)")
     print(f"total wall time: {time.perf_counter() - t0:.1f} s")
     return {"completed": 0, "interrupted": 130}.get(status, 1)
 
