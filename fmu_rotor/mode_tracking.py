@@ -7,9 +7,14 @@
 the first ``n_track`` candidates (the caller's order, e.g. rising |lambda|) start the tracks;
 at each next speed every track is assigned one candidate by the Hungarian algorithm
 (:func:`scipy.optimize.linear_sum_assignment`) minimizing ``sum (1 - MAC)`` between the track's
-eigenvector at the previous speed and the candidates, plus a small tie-break on the eigenvalue
-distance (relative, weight :data:`EIGENVALUE_WEIGHT`) that only decides between candidates of
-nearly equal MAC (degenerate pairs at zero speed, whose eigenvectors are any combination).
+eigenvector at the previous speed and the candidates, plus the relative eigenvalue distance
+``|lambda_c - lambda_prev| / |lambda_prev|`` (weight :data:`EIGENVALUE_WEIGHT`).  The MAC alone
+is not enough in a rotor on floating ring bearings: an inner-film and an outer-film mode can
+share the rotor's deflection shape (MAC 0.95 between a 114 Hz and a 452 Hz mode of the default
+turbocharger) while the two outer-film modes mix from one speed to the next (MAC 0.01 of a mode
+with itself 2500 rpm on); without the eigenvalue term such a track jumped to a 2 kHz overdamped
+mode.  The eigenvalue term also decides between the members of a degenerate pair at rest,
+whose eigenvectors are any combination.
 Candidates may outnumber the tracks: a branch that rises above others is then followed
 instead of being dropped when sorting would push it out of the first ``n_track``.
 """
@@ -19,7 +24,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 #: Weight of the relative eigenvalue distance against (1 - MAC) in the assignment cost.
-EIGENVALUE_WEIGHT = 0.05
+EIGENVALUE_WEIGHT = 1.0
 
 
 def mac_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -70,7 +75,7 @@ def track_modes(vectors: list, eigenvalues: list, n_track: int):
         dist = np.abs(rl[:, None] - lam[None, :]) / np.maximum(np.abs(rl)[:, None], 1e-300)
         # exact ties (a degenerate pair at zero speed) keep the order of the previous speed
         rank = np.abs(np.array(live)[:, None] - np.arange(V.shape[1])[None, :])
-        cost = (1.0 - mac) + EIGENVALUE_WEIGHT * np.minimum(dist, 1.0) + 1e-9 * rank
+        cost = (1.0 - mac) + EIGENVALUE_WEIGHT * dist + 1e-9 * rank
         rows, cols = linear_sum_assignment(cost)
         for r, c in zip(rows, cols):
             k = live[r]

@@ -145,8 +145,8 @@ def cmd_campbell(args) -> int:
     first = 2 if data.speeds[0] == 0.0 else 1
     low = np.nanmin(data.mac[first:]) if len(data.speeds) > first else 1.0
     if low < 0.5:
-        print(f"  note: lowest MAC between neighbouring speeds {low:.2f}: the speed grid may be too coarse "
-              f"for the tracking (raise --points)")
+        print(f"  note: lowest MAC between neighbouring speeds {low:.2f}: two modes mix there (the "
+              f"eigenvalue distance decided) or the grid is too coarse (raise --points)")
     print("wrote " + ", ".join(written))
     return 0
 
