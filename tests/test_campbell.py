@@ -144,6 +144,10 @@ def test_default_rotor_branches_run_through_the_range_and_figures():
     assert vis[-1].get_xlabel() == "axial position z [mm]"
     with pytest.raises(ValueError, match="speed_unit"):
         campbell_figure(cb, speed_unit="cpm")
+    # measured tracks (e.g. a run-up's sub-synchronous whirl) drawn over the model, in rpm
+    fig = campbell_figure(cb, measured=[("Sub1", [1000.0, 2000.0], [100.0, 200.0])])
+    line = next(ln for ln in fig.axes[0].get_lines() if ln.get_label() == "measured: Sub1")
+    assert np.allclose(line.get_xdata(), np.array([1000.0, 2000.0]) * 30 / math.pi)
 
 
 def test_system_gravity_is_the_runs_gravity(tmp_path):

@@ -188,4 +188,27 @@ def campbell_linear(definition: RotorDefinition, speeds, n_modes: int = 8) -> Ca
                     bearing_model="linear", title=definition.title, gravity=0.0)
 
 
-__all__ = ["Campbell", "campbell_frb", "campbell_linear"]
+def system_campbell(system, bearings: str = "frb", max_speed: float | None = None, points: int = 41,
+                    n_modes: int = 8, gravity: float | None = None) -> Campbell:
+    """Campbell diagram of a parsed system file (orchestrator.cosim.system_file): ``bearings
+    "frb"`` its floating ring bearings linearized at ``points`` speeds from ``max_speed / points``
+    to ``max_speed`` [rad/s, default: the rotor's run-up end speed] under the system's own gravity
+    (``gravity`` overrides it), ``"linear"`` its rotor file's coefficients from rest."""
+    from .stability_map import system_gravity, system_stability_inputs
+
+    if bearings not in ("frb", "linear"):
+        raise ValueError(f"bearings must be 'frb' or 'linear', got {bearings!r}")
+    if isinstance(points, bool) or not isinstance(points, int) or points < 2:
+        raise ValueError(f"points must be an integer >= 2, got {points!r}")
+    definition, params, top = system_stability_inputs(system)
+    w = top if max_speed is None else float(max_speed)
+    if not (math.isfinite(w) and w > 0):
+        raise ValueError(f"the highest speed must be > 0 rad/s, got {w!r} (the run-up has no end speed: "
+                         f"give max_speed)")
+    if bearings == "linear":
+        return campbell_linear(definition, np.linspace(0.0, w, points), n_modes)
+    g = system_gravity(system) if gravity is None else float(gravity)
+    return campbell_frb(definition, params, np.linspace(w / points, w, points), gravity=g, n_modes=n_modes)
+
+
+__all__ = ["Campbell", "campbell_frb", "campbell_linear", "system_campbell"]

@@ -39,11 +39,13 @@ def _fmt_speed(w, speed_unit):
 
 
 def campbell_figure(c, speed_unit: str = "rpm", orders=(1.0, 0.5), max_frequency_hz: float | None = None,
-                    log_dec_panel: bool = True):
+                    log_dec_panel: bool = True, measured=None):
     """Campbell diagram: damped natural frequency [Hz] of each tracked mode against shaft speed,
     forward whirl filled circles, backward open squares, unstable points (log dec < 0) ringed in
     red, order lines, forward critical speeds (1x crossings) as black diamonds listed in the
-    legend; below, the log decrement of the same modes (``log_dec_panel``)."""
+    legend; below, the log decrement of the same modes (``log_dec_panel``).  ``measured``: optional
+    iterable of (label, shaft speeds [rad/s], frequencies [Hz]) drawn as black-edged dots (e.g.
+    the sub-synchronous tracks a run-up classification found)."""
     fac, xlabel = _speed_unit(speed_unit)
     fig = _figure((10.0, 8.0 if log_dec_panel else 5.5))
     if log_dec_panel:
@@ -72,6 +74,9 @@ def campbell_figure(c, speed_unit: str = "rpm", orders=(1.0, 0.5), max_frequency
     for o in orders:
         ax.plot(x, o * c.speeds / (2 * math.pi), styles.get(o, "-."), color="0.35", lw=1.0,
                 label=f"{o:g}x")
+    for j, (label, ws, fs) in enumerate(measured or ()):
+        ax.plot(np.asarray(ws, dtype=float) * fac, np.asarray(fs, dtype=float), "o", ms=4, mfc=_colour(j + 3),
+                mec="k", mew=0.6, ls="none", label=f"measured: {label}")
     crit = c.critical_speeds(1.0)
     for j, cs in enumerate(crit):
         ax.plot(cs["speed_rad_s"] * fac, cs["frequency_hz"], "D", color="k", ms=7, mfc="yellow",

@@ -81,7 +81,7 @@ def cmd_campbell(args) -> int:
     ``--bearings linear``: its rotor file's coefficients), modes tracked by MAC."""
     import numpy as np
 
-    from orchestrator.analysis.campbell import campbell_frb, campbell_linear
+    from orchestrator.analysis.campbell import campbell_linear, system_campbell
     from orchestrator.analysis.campbell_plots import campbell_figure, mode_shapes_figure
     from fmu_rotor.rotor_file import load_rotor_file
 
@@ -96,7 +96,7 @@ def cmd_campbell(args) -> int:
         from orchestrator.analysis.stability_map import system_stability_inputs
 
         system = load_system_file(args.file)
-        definition, bearing_params, top = system_stability_inputs(system)
+        definition, _, top = system_stability_inputs(system)
         bearings = args.bearings or "frb"
     else:
         definition = load_rotor_file(args.file)
@@ -111,11 +111,9 @@ def cmd_campbell(args) -> int:
         max_speed = float(args.max_speed)
     if not (math.isfinite(max_speed) and max_speed > 0):
         raise ValueError(f"--max-speed must be > 0 rad/s, got {args.max_speed!r}")
-    if bearings == "frb":
-        # a film carries no static load at rest: the grid starts at max_speed / points
-        speeds = np.linspace(max_speed / max(points, 2), max_speed, max(points, 2))
-        g = _system_g(system, args.gravity)
-        data = campbell_frb(definition, bearing_params, speeds, gravity=g, n_modes=n)
+    if system is not None:
+        data = system_campbell(system, bearings, max_speed, max(points, 2), n,
+                               gravity=None if args.gravity is None else _system_g(system, args.gravity))
     else:
         data = campbell_linear(definition, np.linspace(0.0, max_speed, max(points, 2)), n)
     campbell_figure(data, speed_unit=args.speed_unit).savefig(args.plot, dpi=120)
