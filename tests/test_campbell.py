@@ -165,9 +165,9 @@ def test_system_gravity_is_the_runs_gravity(tmp_path):
         system_gravity(load_system_file(bad))
     from orchestrator.cli.main import main
     assert main(["stability", str(bad), "--speeds", "2000", "--no-plot", "--out", str(tmp_path / "s")]) == 2
-    # the default case: run and stability have the same gravity (rotor file and both rings)
+    # the default case has no gravity, in the run and in the stability map
     from orchestrator.cosim.system_file import DEFAULT_SYSTEM_FILE
-    assert system_gravity(load_system_file(DEFAULT_SYSTEM_FILE)) == G
+    assert system_gravity(load_system_file(DEFAULT_SYSTEM_FILE)) == 0.0
 
 
 def test_campbell_cli_system_and_rotor_files(tmp_path):
@@ -179,7 +179,7 @@ def test_campbell_cli_system_and_rotor_files(tmp_path):
     assert main(["campbell", str(ROOT / "examples" / "default_turbocharger.toml"), "--plot", str(png),
                  "--points", "3", "--modes", "4", "--speed-unit", "hz"]) == 0
     doc = json.loads((tmp_path / "c.json").read_text())
-    assert doc["bearing_model"] == "frb" and doc["gravity_m_s2"] == G and len(doc["speeds_rpm"]) == 3
+    assert doc["bearing_model"] == "frb" and doc["gravity_m_s2"] == 0.0 and len(doc["speeds_rpm"]) == 3
     assert png.stat().st_size > 10000 and (tmp_path / "c_mode_shapes.png").stat().st_size > 10000
     assert main(["campbell", DEFAULT_ROTOR_FILE, "--bearings", "frb", "--plot", str(png)]) == 2
     assert main(["campbell", DEFAULT_ROTOR_FILE, "--plot", str(png), "--points", "3"]) == 0

@@ -32,11 +32,9 @@ def test_default_system_is_package_data_and_linked_from_examples():
     assert set(d.components) == {"rotor", "compressor_bearing", "turbine_bearing"}
     assert d.components["rotor"].parameters["n_modes"] == 12
     assert d.simulation.macro_step == 1e-5
-    # [Bin] Table 1 bearings = the FMU defaults: no bearing parameter overridden but the ring's
-    # gravity, which equals the rotor file's [gravity] (the static load case of `stability`);
-    # unbalance 0.01 g mm per wheel, so that the run-up shows the film whirls
-    assert d.components["compressor_bearing"].parameters == {"gravity": 9.80665}
-    assert d.components["turbine_bearing"].parameters == {"gravity": 9.80665}
+    # [Bin] Table 1 bearings = the FMU defaults: no bearing parameter overridden
+    assert d.components["compressor_bearing"].parameters == {}
+    # unbalance 0.01 g mm per wheel, so that the run-up shows the film whirls (docs/linear_stability.md)
     assert d.components["rotor"].parameters["unbalance_scale"] == 0.05
     assert d.master.algorithm == "gauss-seidel" and d.master.linear_implicit
 

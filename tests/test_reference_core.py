@@ -18,7 +18,7 @@ from scipy.integrate import solve_ivp
 
 from fmu_bearing.bearing_core import FloatingRingBearingCore
 from fmu_rotor.rotor_core import RotorCore
-from fmu_rotor.rotor_file import DEFAULT_ROTOR_FILE, load_rotor_file, load_rotor_text
+from fmu_rotor.rotor_file import DEFAULT_ROTOR_FILE, load_rotor_file
 from fmu_rotor.speed import RunUpProfile
 from orchestrator.reference.monolithic import (MonolithicModel, ReferenceError, orbit_rms_error, run_reference)
 from orchestrator.cosim.results import load_results, read_info
@@ -32,20 +32,10 @@ C_SUP = np.array([[250.0, 20.0], [-20.0, 180.0]])
 PROFILE = dict(start_speed=3000.0, end_speed=9000.0, ramp_time=0.003, start_time=0.001)
 
 
-def _gravity_free_text():
-    """The default turbocharger rotor file without its [gravity] table: the rotor parts compared
-    here start from rest (with gravity each starts from its own static deflection, computed with
-    different bearing models)."""
-    text = open(DEFAULT_ROTOR_FILE).read()
-    i = text.index("\n[gravity]")
-    j = text.index("\n\n", i + 1)
-    return text[:i] + text[j:]
-
-
 def _supported_rotor_file(tmp_path):
-    """The default turbocharger rotor (without gravity) with [[support]] springs/dampers at its
-    bearing nodes."""
-    text = _gravity_free_text()
+    """The default turbocharger rotor with [[support]] springs/dampers at its bearing nodes."""
+    text = DEFAULT_ROTOR_FILE.read_text() if hasattr(DEFAULT_ROTOR_FILE, "read_text") else \
+        open(DEFAULT_ROTOR_FILE).read()
     d = load_rotor_file(DEFAULT_ROTOR_FILE)
     for b in d.bearings:
         text += ("\n[[support]]\n" f"node = {b.node}\n"
@@ -59,7 +49,7 @@ def _supported_rotor_file(tmp_path):
 def _newmark_linear_bearings(h, t_end, n_out):
     """RotorCore on the original file, the supports entering as exact linear bearing forces
     F = -K x - C v (start of step) with dF/dx = -K, dF/dv = -C."""
-    core = RotorCore(load_rotor_text(_gravity_free_text()), n_modes=8, profile=RunUpProfile(**PROFILE))
+    core = RotorCore(load_rotor_file(DEFAULT_ROTOR_FILE), n_modes=8, profile=RunUpProfile(**PROFILE))
     core.reset(0.0)
     nst = core.n_stations
     dFdx = np.repeat(-K_SUP[None], nst, axis=0)

@@ -18,9 +18,7 @@ KB = 3.0e6
 
 @pytest.fixture(scope="module")
 def turbo():
-    # the default rotor without its [gravity]: these integrator checks (energy balance, the
-    # Woodbury step) are about the free rotor; gravity is checked on its own below
-    return dataclasses.replace(load_rotor_file(DEFAULT_ROTOR_FILE), gravity=Gravity())
+    return load_rotor_file(DEFAULT_ROTOR_FILE)
 
 
 def isotropic_film(n_st, k, c):

@@ -42,11 +42,9 @@ def test_full_factorial_order_levels_and_targets(tmp_path):
                            "ring_speed_ratio.turbine_bearing", "eps_max")
     definition, written = apply_values(s, d[4], tmp_path)
     assert written == {}
-    # the default system gives its rings gravity (as its rotor file's [gravity]); the study adds its values
-    g = {"gravity": 9.80665}
-    assert definition.components["compressor_bearing"].parameters == {**g, "inner.C": 10e-6, "outer.C": 30e-6}
-    assert definition.components["turbine_bearing"].parameters == {**g, "outer.C": 30e-6}
-    assert s.system.components["turbine_bearing"].parameters == g           # the base system is untouched
+    assert definition.components["compressor_bearing"].parameters == {"inner.C": 10e-6, "outer.C": 30e-6}
+    assert definition.components["turbine_bearing"].parameters == {"outer.C": 30e-6}
+    assert s.system.components["turbine_bearing"].parameters == {}          # the base system is untouched
     # the study's default output interval: 1e-4 s (coarser than the default system's 5e-5 s)
     assert definition.simulation.output_interval == pytest.approx(1e-4)
     assert definition.simulation.stop_time == s.system.simulation.stop_time

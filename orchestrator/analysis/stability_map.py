@@ -436,7 +436,7 @@ def system_gravity(system) -> float:
     if gx != 0.0 or gy > 0.0:
         raise ValueError(f"the rotor file's gravity {definition.gravity.vector} m/s^2 is not along -y: "
                          f"the linear analysis loads the bearings along -y only (give --gravity)")
-    g_rotor = -float(gy)
+    g_rotor = abs(float(gy))     # gy <= 0 here; abs also avoids printing -0
     found = {f"rotor {rotor.name} (rotor file [gravity])": g_rotor}
     for c in comps.values():
         if c.fmu == "FloatingRingBearing":
