@@ -34,6 +34,8 @@ def test_default_system_is_package_data_and_linked_from_examples():
     assert d.simulation.macro_step == 1e-5
     # [Bin] Table 1 bearings = the FMU defaults: no bearing parameter overridden
     assert d.components["compressor_bearing"].parameters == {}
+    # unbalance 0.01 g mm per wheel, so that the run-up shows the film whirls (docs/linear_stability.md)
+    assert d.components["rotor"].parameters["unbalance_scale"] == 0.05
     assert d.master.algorithm == "gauss-seidel" and d.master.linear_implicit
 
 
