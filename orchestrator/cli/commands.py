@@ -9,7 +9,7 @@ from pathlib import Path
 def register(subparsers) -> None:
     p = subparsers.add_parser(
         "build",
-        help="build the FMUs (FloatingRingBearing.fmu, FlexibleRotor.fmu)",
+        help="build the FMUs (FloatingRingBearing.fmu, FlexibleRotor.fmu; --me: FloatingRingBearingME.fmu)",
         description="Build the project's FMUs into a directory. An FMU whose package does not "
                     "provide an fmu_interface module yet is skipped.",
     )
@@ -18,6 +18,9 @@ def register(subparsers) -> None:
     p.add_argument("--rotor", metavar="FILE", default=None,
                    help="rotor file for FlexibleRotor.fmu: its stations/probes fix the FMU's variables "
                         "and it is shipped as the default rotor file (default: the default turbocharger)")
+    p.add_argument("--me", "--fmi3-me", dest="me", action="store_true",
+                   help="also build FloatingRingBearingME.fmu: the bearing as an FMI 3.0 Model Exchange FMU "
+                        "(pythonfmu3) for hosts with their own stiff integrator (docs/third_party_hosts.md)")
     p.set_defaults(func=cmd_build)
 
 
@@ -39,6 +42,11 @@ def cmd_build(args: argparse.Namespace) -> int:
             print(f"skipped {key}: {FMU_REGISTRY[key]} does not exist yet", file=sys.stderr)
             continue
         print(path)
+        built += 1
+    if getattr(args, "me", False):
+        from orchestrator.fmi.builder_fmi3 import build_me
+
+        print(build_me("bearing", args.out))
         built += 1
     if built == 0:
         raise ValueError("no FMU was built")

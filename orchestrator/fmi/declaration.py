@@ -73,7 +73,8 @@ UNITS: Dict[str, Unit] = {
 # Declarations
 # --------------------------------------------------------------------------------------------
 
-CAUSALITIES = ("parameter", "calculatedParameter", "input", "output", "local")
+CAUSALITIES = ("parameter", "calculatedParameter", "input", "output", "local",
+               "independent")  # the last: FMI 3.0 only (the time variable of an ME FMU)
 VARIABILITIES = ("constant", "fixed", "tunable", "discrete", "continuous")
 TYPES = ("Real", "Integer", "Boolean", "String")
 INITIALS = ("exact", "approx", "calculated")
