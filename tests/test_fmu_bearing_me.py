@@ -44,6 +44,16 @@ def me_fmu(tmp_path_factory, fmu_cache_env):
     return str(build_me("bearing", tmp_path_factory.mktemp("bearing_me_fmu")))
 
 
+def test_cli_build_me_writes_the_me_fmu_beside_the_others(tmp_path, fmu_cache_env, capsys):
+    from orchestrator.cli.main import main
+
+    assert main(["build", "--only", "bearing", "--fmi3-me", "--out", str(tmp_path)]) == 0
+    printed = capsys.readouterr().out.split()
+    assert printed == [str(tmp_path / "FloatingRingBearing.fmu"), str(tmp_path / "FloatingRingBearingME.fmu")]
+    md = fmpy.read_model_description(printed[1])
+    assert md.fmiVersion == "3.0" and md.modelExchange.modelIdentifier == "FloatingRingBearingME"
+
+
 @pytest.fixture(scope="module")
 def md(me_fmu):
     return fmpy.read_model_description(me_fmu)
