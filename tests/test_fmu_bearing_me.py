@@ -10,6 +10,11 @@ a step); fmpy's own ME solver (simulate_fmu, CVode, input table) agrees with the
 its input hold error; and two instances coupled to an independent Laval rotor
 (tests/me_host_laval.py) reproduce `frb-cosim run examples/laval_rotor_c21_frb.toml
 --reference --stop-time 0.5` (the monolithic scipy reference) within the issue's 1 %.
+
+The FMU runs in this process: its first evaluation in a session compiles the vendored core's
+numba kernels (87 s at load average 7 on 2 cores, 2026-12-17), in whichever test instantiates
+first (test_derivatives_and_outputs_equal_the_core, marked slow for that); the compiled kernels
+are kept in FRB_COSIM_FMU_CACHE (under FRB_COSIM_TEST_CACHE when set).
 """
 from __future__ import annotations
 
@@ -153,6 +158,7 @@ def _random_case(rng, scale=0.7):
     return journal, housing, x
 
 
+@pytest.mark.slow  # the session's first instantiation: compiles the vendored kernels
 @pytest.mark.parametrize("case", ["default", "elastic_mount_vogel"])
 def test_derivatives_and_outputs_equal_the_core(md, unzipped, case):
     reals, booleans, strings = {}, {}, {}
@@ -210,6 +216,15 @@ def test_bad_inputs_and_parameters_are_logged_errors_naming_the_variable(md, unz
         assert np.all(np.isfinite(dx))
         f = inst.m.getFloat64([inst.vr[n] for n in ("journal.Fx", "journal.Fy", "inner.eps")])
         assert all(math.isfinite(v) for v in f)
+    finally:
+        inst.free()
+    inst = Me(md, unzipped, "nan_state")
+    try:
+        x = inst.states()
+        x[3] = float("inf")
+        inst.set_states(x)
+        assert any("ring.state.vy" in m for m in inst.errors())
+        assert np.all(np.isfinite(inst.derivatives())) and np.all(np.isfinite(inst.states()))
     finally:
         inst.free()
     bad = Me(md, unzipped, "bad_c", {"inner.C": -1e-6})

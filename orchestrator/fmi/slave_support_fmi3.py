@@ -304,8 +304,7 @@ class FmuModelExchangeBase(Fmi3SlaveBase, ModelExchange):
         try:
             x = [float(v) for v in values[:self._n]]
             if not all(math.isfinite(v) for v in x):
-                bad = [self.declaration[self.refs[n]].name for n, v in zip(self._state_names(), x)
-                       if not math.isfinite(v)]
+                bad = [n for n, v in zip(self._state_names(), x) if not math.isfinite(v)]
                 raise FmuError(f"non-finite continuous states {bad}: {x}")
             if x != self.x:
                 self.x = x
