@@ -58,11 +58,12 @@ behaviour) and <code>journal.Fx_drift/Fy_drift</code> are zero: they belong to t
 a Model Exchange host does not need them. <code>max_substep</code>, <code>inputs_at</code>,
 <code>linearization</code> and <code>drift_residual</code> are accepted and have no effect here.</p>
 <h3>Errors</h3>
-<p>PythonFMU3 0.3.4 cannot return fmi3Error from Python (a Python exception is reported as fmi3Fatal
-and frees the instance). A non-finite input or state, an invalid parameter or a film state the model
-cannot evaluate is therefore logged with status error (category logStatusError) naming the variable,
-and latched: the calls still return fmi3OK, the derivatives are then zero and the outputs keep their
-last finite values. Check the log.</p>
+<p>PythonFMU3 0.3.4 cannot return fmi3Error from Python (a Python exception is reported as
+fmi3Fatal, and in fmi3GetContinuousStateDerivatives it crashes the host). A non-finite input or
+state, an invalid parameter or a film state the model cannot evaluate is therefore logged with
+status error (category logStatusError) naming the variable, and latched: the calls still return
+fmi3OK, the derivatives are then zero and the outputs keep their last finite values. Check the
+log.</p>
 """
 
 

@@ -20,9 +20,12 @@ adapter (e.g. ``fmu_bearing/fmu_slave_me.py``) implements hooks, never FMI callb
 
 Derivatives and outputs are evaluated lazily, once per change of the inputs, states or time.
 
-pythonfmu3 0.3.4 has no way to return fmi3Error from Python: a Python exception in any
-callback is reported as fmi3Fatal *and frees the Python instance* (PySlaveInstance::
-handle_py_exception), after which every call uses freed memory. So nothing may raise here:
+pythonfmu3 0.3.4 has no way to return fmi3Error from Python. A Python exception in a callback
+is reported as fmi3Fatal and the instance's Python objects are released
+(PySlaveInstance::handle_py_exception; measured for get_float64), and one in
+get_continuous_state_derivatives kills the host with SIGSEGV (pythonfmu3 prints and so clears
+the Python error before it checks for one, then indexes the NULL result; measured: exit code 139
+under fmpy, 2026-12-17). So nothing may raise here:
 an error is logged with status error (category logStatusError) and latched; afterwards the
 derivatives are zero (the states freeze), the outputs keep their last finite values, and every
 further evaluation logs the error again.
