@@ -1,4 +1,4 @@
-"""Orchestrator subcommands: ``frb-cosim build``."""
+"""Orchestrator subcommands: ``frb-cosim build`` and ``frb-cosim export-fmu``."""
 from __future__ import annotations
 
 import argparse
@@ -19,6 +19,17 @@ def register(subparsers) -> None:
                    help="rotor file for FlexibleRotor.fmu: its stations/probes fix the FMU's variables "
                         "and it is shipped as the default rotor file (default: the default turbocharger)")
     p.set_defaults(func=cmd_build)
+
+    e = subparsers.add_parser(
+        "export-fmu",
+        help="the rotor and bearings of a system file as one FMU (Turbocharger.fmu)",
+        description="Build one FMI 2.0 co-simulation FMU that contains the rotor and bearing cores of a "
+                    "system file, coupled inside as frb-cosim run couples the three FMUs "
+                    "(docs/fmu_export.md, 'Turbocharger.fmu').")
+    e.add_argument("system_file", nargs="?", default=None,
+                   help="system file (default: the embedded default turbocharger run-up)")
+    e.add_argument("--out", default=None, metavar="FILE.fmu", help="FMU file (default: ./Turbocharger.fmu)")
+    e.set_defaults(func=cmd_export_fmu)
 
 
 def cmd_build(args: argparse.Namespace) -> int:
@@ -42,4 +53,13 @@ def cmd_build(args: argparse.Namespace) -> int:
         built += 1
     if built == 0:
         raise ValueError("no FMU was built")
+    return 0
+
+
+def cmd_export_fmu(args: argparse.Namespace) -> int:
+    from orchestrator.cosim.fmu_export import export_fmu
+    from orchestrator.cosim.system_file import DEFAULT_SYSTEM_FILE, load_system_file
+
+    path = Path(args.system_file) if args.system_file else DEFAULT_SYSTEM_FILE
+    print(export_fmu(load_system_file(path), args.out))
     return 0

@@ -50,10 +50,20 @@ def _string_parameter(inst: FmuInstance, name: str) -> bool:
 def master_parameters(name: str, inst: FmuInstance, params: dict, conns: list, pos: dict, m) -> dict:
     """``params`` with the master-owned ``inputs_at`` and ``linearization`` set (when the FMU has
     them); a given value the algorithm contradicts is a ValueError."""
+    srcs = {c.src_component for c in conns if c.dst_component == name}
+    return coupling_parameters(name, params, m, inputs_at=_string_parameter(inst, "inputs_at"),
+                               linearization=_string_parameter(inst, "linearization"),
+                               sources_before=bool(srcs) and all(pos[s] < pos[name] for s in srcs))
+
+
+def coupling_parameters(name: str, params: dict, m, *, inputs_at: bool, linearization: bool,
+                        sources_before: bool) -> dict:
+    """:func:`master_parameters` of a component that has the String parameters ``inputs_at`` /
+    ``linearization`` (flags) and whose inputs all come from components stepped before it
+    (``sources_before``); also what ``frb-cosim export-fmu`` gives the bearings it couples."""
     params = dict(params)
-    if _string_parameter(inst, "inputs_at"):
-        srcs = {c.src_component for c in conns if c.dst_component == name}
-        if m.algorithm == "gauss-seidel" and srcs and all(pos[s] < pos[name] for s in srcs):
+    if inputs_at:
+        if m.algorithm == "gauss-seidel" and sources_before:
             want = "step_end"
             why = "its inputs come from components stepped before it (Gauss-Seidel), i.e. at the step end"
         else:
@@ -68,7 +78,7 @@ def master_parameters(name: str, inst: FmuInstance, params: dict, conns: list, p
                 f"[master] algorithm = {m.algorithm!r}: {why}, so it must be {want!r} "
                 f"(or leave it out and the master sets it)")
         params["inputs_at"] = want
-    if _string_parameter(inst, "linearization"):
+    if linearization:
         # the rotor gets the outputs as they are only without extrapolation
         ok = m.extrapolation == 0 and effective_linearization(
             {"inputs_at": params.get("inputs_at"), "linearization": "step"}) == "step"

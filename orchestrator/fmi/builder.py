@@ -105,10 +105,16 @@ def content_hash(
         for f in _package_files(pkg):
             add(f"{pkg.name}/{f.relative_to(pkg).as_posix()}", f.read_bytes())
     for name in sorted(extra_resources):
-        add(f"extra/{name}", Path(extra_resources[name]).read_bytes())
+        add(f"extra/{name}", _resource_bytes(extra_resources[name]))
     add("options", json.dumps(build_options, sort_keys=True, default=str).encode())
     add("variables", repr([tuple(vars(v).items()) for v in variables]).encode())
     return h.hexdigest()[:12]
+
+
+def _resource_bytes(source) -> bytes:
+    """The content of an extra resource: a file (path) or the bytes themselves (a resource made
+    at build time, e.g. a system description)."""
+    return bytes(source) if isinstance(source, (bytes, bytearray)) else Path(source).read_bytes()
 
 
 def vendored_name(package: str, version: str, digest: str) -> str:
@@ -351,13 +357,14 @@ def _checked_packages(core_packages, slave_adapter: str) -> list[Path]:
 
 
 def _checked_extras(extra_resources) -> dict:
-    """Extra resources as {file name in resources/: source path}; names must be plain and free."""
+    """Extra resources as {file name in resources/: source path or bytes}; names must be plain
+    and free."""
     if isinstance(extra_resources, Mapping):
-        extras = {str(k): Path(v) for k, v in extra_resources.items()}
+        extras = {str(k): v if isinstance(v, (bytes, bytearray)) else Path(v) for k, v in extra_resources.items()}
     else:
         extras = {Path(p).name: Path(p) for p in extra_resources}
     for name, p in extras.items():
-        if not p.is_file():
+        if not isinstance(p, (bytes, bytearray)) and not p.is_file():
             raise BuildError(f"extra resource {p} not found")
         if name in (BUILD_INFO_FILE, "slavemodule.txt", "requirements.txt") or "/" in name or "\\" in name:
             raise BuildError(f"extra resource name {name!r} is reserved or not a plain file name")
@@ -411,7 +418,7 @@ def build_fmu(
       (implements the ``fmu_*`` hooks of ``FmuSlaveBase``; e.g. ``fmu_rotor/fmu_slave.py``).
     * ``core_packages``: package directories to vendor (relative imports only); the first is the
       primary one that receives ``_fmu_support.py``.
-    * ``extra_resources``: files copied to ``resources/`` (mapping name -> path, or paths).
+    * ``extra_resources``: files copied to ``resources/`` (mapping name -> path or bytes, or paths).
     * ``variables``: the declaration; the built modelDescription is checked against it.
     * ``build_options``: JSON data baked into ``resources/frb_build_info.json`` for the slave.
     * ``requirements``: written to ``resources/requirements.txt`` (for ``pythonfmu deploy``).
@@ -454,7 +461,10 @@ def build_fmu(
                 shutil.copy2(source, stage / n / vendored)
         (stage / BUILD_INFO_FILE).write_text(json.dumps(info, indent=2, sort_keys=True), encoding="utf-8")
         for name, p in extras.items():
-            shutil.copy2(p, stage / name)
+            if isinstance(p, (bytes, bytearray)):
+                (stage / name).write_bytes(bytes(p))
+            else:
+                shutil.copy2(p, stage / name)
         (stage / "requirements.txt").write_text(reqs, encoding="utf-8")
         script = stage / f"{script_stem}.py"
         script.write_text(slave_script_text(model_identifier, slave_adapter), encoding="utf-8")

@@ -30,7 +30,7 @@ class FmuBuildSpec:
     variables: Tuple[Variable, ...]
     model_description_html: str = ""
     description: str = ""
-    extra_resources: Mapping[str, Path] = field(default_factory=dict)
+    extra_resources: Mapping[str, Path | bytes] = field(default_factory=dict)  # bytes: made at build time
     build_options: Mapping[str, Any] = field(default_factory=dict)
     default_experiment: Optional[Mapping[str, float]] = None
     version: str = "0.1.0"
@@ -44,6 +44,14 @@ FMU_REGISTRY: Dict[str, str] = {
 }
 
 
+#: FMUs built from a system file (``frb-cosim export-fmu``), not by ``frb-cosim build``: key ->
+#: module providing ``build_definition(system=...)``, ``system`` being the plain-data system
+#: description that ``orchestrator.cosim.fmu_export`` makes of a system file.
+SYSTEM_FMU_REGISTRY: Dict[str, str] = {
+    "turbocharger": "fmu_turbocharger.fmu_interface",
+}
+
+
 def register_fmu(key: str, module_name: str) -> None:
     """Add (or replace) a buildable FMU."""
     FMU_REGISTRY[key] = module_name
@@ -51,9 +59,10 @@ def register_fmu(key: str, module_name: str) -> None:
 
 def load_spec(key: str, **options) -> Optional[FmuBuildSpec]:
     """The build spec of FMU ``key``, or None if its interface module does not exist (yet)."""
-    if key not in FMU_REGISTRY:
-        raise BuildError(f"unknown FMU {key!r}; known: {', '.join(FMU_REGISTRY)}")
-    name = FMU_REGISTRY[key]
+    registry = {**FMU_REGISTRY, **SYSTEM_FMU_REGISTRY}
+    if key not in registry:
+        raise BuildError(f"unknown FMU {key!r}; known: {', '.join(registry)}")
+    name = registry[key]
     try:
         module = importlib.import_module(name)
     except ModuleNotFoundError as exc:
@@ -72,7 +81,8 @@ def load_spec(key: str, **options) -> Optional[FmuBuildSpec]:
     try:
         definition["variables"] = tuple(as_variables(definition["variables"]))
         definition["core_packages"] = tuple(Path(p) for p in definition["core_packages"])
-        definition["extra_resources"] = {k: Path(v) for k, v in definition.get("extra_resources", {}).items()}
+        definition["extra_resources"] = {k: v if isinstance(v, (bytes, bytearray)) else Path(v)
+                                         for k, v in definition.get("extra_resources", {}).items()}
         return FmuBuildSpec(**definition)
     except (KeyError, TypeError, ValueError) as exc:
         raise BuildError(f"{name}.build_definition: not a valid FMU definition: {exc}") from None

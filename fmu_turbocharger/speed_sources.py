@@ -1,0 +1,60 @@
+"""The one place that maps the system's speed source to the rotor core and the FMU's inputs.
+
+A speed source names (a) the ``speed_source`` the rotor core is built with, (b) the FMU inputs
+it adds, as (name, unit, display unit, description), and (c) how the value of those inputs at
+the end of a host step becomes the rotor core's ``omega_in`` on each sub-step.
+
+* ``profile``: the run-up profile of the rotor parameters ``speed.*`` (baked in at export); no
+  input.
+* ``input``: input ``omega_in`` [rad/s], the shaft speed at the end of the host step; over the
+  sub-steps the speed is linear in time from the speed at the step start (held on the first
+  step, as the rotor core does).
+* ``torque`` (issue 15 part 1, to come): inputs ``turbine.torque``/``compressor.torque``; see
+  :data:`PLANNED`.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class SpeedSource:
+    name: str                 # the rotor parameter ``speed_source``
+    rotor_speed_source: str   # what RotorCore(speed_source=...) takes
+    inputs: tuple             # FMU inputs: (name, unit, display unit, description, start)
+
+
+SPEED_SOURCES = {
+    "profile": SpeedSource("profile", "profile", ()),
+    "input": SpeedSource("input", "input", (
+        ("omega_in", "rad/s", "rpm",
+         "shaft speed at the end of the host step (linear in time over the sub-steps from the speed "
+         "at the step start)", 0.0),)),
+}
+#: speed sources the rotor will have (issue 15 part 1) and what is missing for them here
+PLANNED = {"torque": "RotorCore(speed_source='torque') and its torque inputs in step_packed"}
+
+
+def speed_source(name: str) -> SpeedSource:
+    """The :class:`SpeedSource` of the rotor parameter ``speed_source``; ValueError names it."""
+    if name in SPEED_SOURCES:
+        return SPEED_SOURCES[name]
+    if name in PLANNED:
+        raise ValueError(f"speed_source = {name!r} is not supported by the Turbocharger FMU yet "
+                         f"(missing: {PLANNED[name]})")
+    raise ValueError(f"speed_source must be one of {tuple(SPEED_SOURCES)}, got {name!r}")
+
+
+def substep_speeds(source: SpeedSource, values, omega_start: float, speed_set: bool, n: int,
+                   fractions) -> list:
+    """The rotor core's ``omega_in`` for each of the ``n`` sub-steps of a host step.
+
+    ``values``: the source's input values at the end of the host step (in :attr:`inputs`
+    order); ``omega_start``: the rotor's speed at the step start (``speed_set`` False: not set
+    yet, the speed is then held at the input); ``fractions``: the end time of each sub-step as a
+    fraction of the host step. Returns ``[None] * n`` for sources without speed input."""
+    if source.rotor_speed_source == "profile":
+        return [None] * n
+    w1 = float(values[0])
+    w0 = omega_start if speed_set else w1
+    return [w0 + (w1 - w0) * f for f in fractions]
