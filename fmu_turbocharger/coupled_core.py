@@ -169,6 +169,7 @@ class TurbochargerCore:
         self._base = 0.0
         self._k = 0
         self.oil_T = 373.15
+        self._w_prev = None
 
     # ------------------------------------------------------------------ setup
     def reset(self, t0: float, speed_values=(), housing=None, oil_T: float = 373.15) -> None:
@@ -177,6 +178,8 @@ class TurbochargerCore:
         self.rotor.reset(t0)
         self._rout[:] = self._rotor_outputs()
         self.oil_T = float(oil_T)
+        # the speed input's value at the start (None: not given; the first host step holds it)
+        self._w_prev = float(speed_values[0]) if self.speed.inputs and len(speed_values) else None
         if housing is not None:
             self._h_now[:] = housing
         self._h_prev[:] = self._h_now
@@ -262,8 +265,7 @@ class TurbochargerCore:
         subs = self.substeps(t, H)
         H_eff = subs[-1][0] + subs[-1][1] - t
         fr = [(s + dt - t) / H_eff for s, dt, _g in subs]
-        speeds = speed_sources.substep_speeds(self.speed, speed_values, self.rotor.omega,
-                                              self.rotor._speed_set, len(subs), fr)
+        speeds = speed_sources.substep_speeds(self.speed, speed_values, self._w_prev, len(subs), fr)
         acc = np.zeros((self.n_bearings, 2))
         f_prev = np.array([x.core._outputs[self._hf_idx] for x in self.bearings]).reshape(-1, 2)
         for (s, dt, on_grid), w in zip(subs, speeds):
@@ -280,6 +282,7 @@ class TurbochargerCore:
             self._base, self._k = last[0] + last[1], 0
         self.time = last[0] + last[1] if not last[2] else self._base + self._k * self.h
         self._hf_mean[:] = acc / H_eff
+        self._w_prev = self.omega
 
     # ------------------------------------------------------------------ outputs
     @property
@@ -315,7 +318,7 @@ class TurbochargerCore:
                 "rout": self._rout.copy(), "ru": self._ru.copy(), "hist_t": self._hist_t.copy(),
                 "hist_y": self._hist_y.copy(), "hist_n": self._hist_n, "h_prev": self._h_prev.copy(),
                 "h_now": self._h_now.copy(), "hf_mean": self._hf_mean.copy(), "time": self.time,
-                "base": self._base, "k": self._k, "oil_T": self.oil_T}
+                "base": self._base, "k": self._k, "oil_T": self.oil_T, "w_prev": self._w_prev}
 
     def set_state(self, s: dict) -> None:
         rc = importlib.import_module(type(self.rotor).__module__)
@@ -327,6 +330,7 @@ class TurbochargerCore:
         self._hist_t[:], self._hist_y[:], self._hist_n = s["hist_t"], s["hist_y"], int(s["hist_n"])
         self._h_prev[:], self._h_now[:], self._hf_mean[:] = s["h_prev"], s["h_now"], s["hf_mean"]
         self.time, self._base, self._k, self.oil_T = float(s["time"]), float(s["base"]), int(s["k"]), float(s["oil_T"])
+        self._w_prev = s["w_prev"]
 
 
 def finite(values) -> bool:

@@ -7,8 +7,8 @@ the end of a host step becomes the rotor core's ``omega_in`` on each sub-step.
 * ``profile``: the run-up profile of the rotor parameters ``speed.*`` (baked in at export); no
   input.
 * ``input``: input ``omega_in`` [rad/s], the shaft speed at the end of the host step; over the
-  sub-steps the speed is linear in time from the speed at the step start (held on the first
-  step, as the rotor core does).
+  sub-steps the speed is linear in time from the speed at the step start (on the first step:
+  the value of ``omega_in`` at initialization).
 * ``torque`` (issue 15 part 1, to come): inputs ``turbine.torque``/``compressor.torque``; see
   :data:`PLANNED`.
 """
@@ -45,16 +45,15 @@ def speed_source(name: str) -> SpeedSource:
     raise ValueError(f"speed_source must be one of {tuple(SPEED_SOURCES)}, got {name!r}")
 
 
-def substep_speeds(source: SpeedSource, values, omega_start: float, speed_set: bool, n: int,
-                   fractions) -> list:
+def substep_speeds(source: SpeedSource, values, omega_start, n: int, fractions) -> list:
     """The rotor core's ``omega_in`` for each of the ``n`` sub-steps of a host step.
 
     ``values``: the source's input values at the end of the host step (in :attr:`inputs`
-    order); ``omega_start``: the rotor's speed at the step start (``speed_set`` False: not set
-    yet, the speed is then held at the input); ``fractions``: the end time of each sub-step as a
+    order); ``omega_start``: the speed at the step start (the input's value at initialization on
+    the first step; None: unknown, the speed is then held at the input); ``fractions``: the end time of each sub-step as a
     fraction of the host step. Returns ``[None] * n`` for sources without speed input."""
     if source.rotor_speed_source == "profile":
         return [None] * n
     w1 = float(values[0])
-    w0 = omega_start if speed_set else w1
+    w0 = w1 if omega_start is None else float(omega_start)
     return [w0 + (w1 - w0) * f for f in fractions]

@@ -193,3 +193,77 @@ def test_freeing_null_after_the_free_is_harmless_and_a_second_free_is_the_docume
     assert p.returncode == 0 and "freed NULL" in p.stdout and "done 1 steps" in p.stdout, p.stdout + p.stderr
     p, rows, logs, status = _run(host, fmu, script, dict(env, FMU_HOST_FREE="twice"))
     assert p.returncode < 0 and "freed twice" not in p.stdout, (p.returncode, p.stdout[-500:], p.stderr[-500:])
+
+
+@pytest.fixture(scope="module")
+def turbocharger(env, tmp_path_factory):
+    """Turbocharger.fmu of tests/test_turbocharger_fmu.py's system, unzipped."""
+    from test_turbocharger_fmu import _system
+
+    from orchestrator.cosim.fmu_export import export_fmu
+
+    d = _system()
+    path = export_fmu(d, cache_dir=os.environ["FRB_COSIM_BUILD_CACHE"])
+    unzipped = tmp_path_factory.mktemp("tc_c_host")
+    with zipfile.ZipFile(path) as z:
+        z.extractall(unzipped)
+    return d, unzipped, fmpy.read_model_description(str(path))
+
+
+@pytest.mark.slow
+def test_turbocharger_fmu_from_a_c_host_equals_the_coupled_core(host, turbocharger, env, tmp_path,
+                                                                tmp_path_factory):
+    """Turbocharger.fmu stepped by the C host at 100 us (10 sub-steps each) with a smooth housing
+    motion of the compressor bearing equals the coupled core stepped in this process."""
+    import fmu_bearing
+    import fmu_rotor
+    from fmu_turbocharger.coupled_core import TurbochargerCore
+
+    from orchestrator.cosim.fmu_export import system_description
+
+    d, unzipped, md = turbocharger
+    Hh, n = 1e-4, 40
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    ins = [f"{b}.housing.{q}" for b in ("compressor_bearing", "turbine_bearing") for q in ("x", "y", "vx", "vy")]
+    outs = ["omega", "compressor_nose.x", "compressor_nose.y", "compressor_bearing.housing.Fx",
+            "turbine_bearing.power_loss", "compressor_bearing.inner.eps"]
+    w = 2 * math.pi * 100.0  # 100 Hz, 1 um housing shake in y
+
+    def housing(k):
+        t = k * Hh
+        u = [0.0] * 8
+        u[1], u[3] = 1e-6 * math.sin(w * t), 1e-6 * w * math.cos(w * t)
+        return u
+
+    lines = [f"h {Hh!r}", f"inputs {len(ins)} " + " ".join(str(vr[x]) for x in ins),
+             f"outputs {len(outs)} " + " ".join(str(vr[x]) for x in outs), "init"]
+    lines += ["step " + " ".join(repr(x) for x in housing(k)) for k in range(n)]
+    script = tmp_path / "script.txt"
+    script.write_text("\n".join(lines) + "\n")
+    run_env = dict(_env(tmp_path_factory), FRB_COSIM_FMU_CACHE=env["FRB_COSIM_FMU_CACHE"])
+    p = subprocess.run([str(host), str(unzipped), md.coSimulation.modelIdentifier, md.guid, str(script)],
+                       capture_output=True, text=True, env=run_env, timeout=900)
+    assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
+    rows = np.array([[float(x) for x in line.split()[1:]] for line in p.stdout.splitlines()
+                     if line.startswith("out ")])
+    assert rows.shape == (n + 1, 2 + len(outs))
+    s = system_description(d)
+    rf = s.pop("rotor_file")
+    core = TurbochargerCore(s, rf, fmu_rotor, fmu_bearing)
+    core.reset(0.0, (), np.zeros((2, 4)))
+    names = ["omega", "x", "y", "Fx", "P", "eps"]
+    ref = []
+
+    def sample():
+        b = core.bearing_outputs()
+        return [core.omega, *core.probe_displacements()[0], b[0, 0], b[1, 3], b[0, 4]]
+
+    ref.append(sample())
+    for k in range(n):
+        core.step(k * Hh, (k + 1) * Hh - k * Hh, (), np.array(housing(k)).reshape(2, 4))
+        ref.append(sample())
+    ref = np.array(ref)
+    for j, name in enumerate(names):
+        scale = np.max(np.abs(ref[:, j]))
+        np.testing.assert_allclose(rows[:, 2 + j], ref[:, j], rtol=0, atol=1e-12 * scale, err_msg=name)
+    assert np.ptp(ref[:, 3]) > 0.1  # the housing force responds to the shake

@@ -1,0 +1,319 @@
+"""Turbocharger.fmu (``frb-cosim export-fmu``): the rotor and both bearings of a system in one FMU.
+
+Reference: ``frb-cosim run`` of the same system (the master coupling the FlexibleRotor and two
+FloatingRingBearing FMUs). System: the default turbocharger rotor (12 Craig-Bampton modes) in
+the two [Bin] Table 1 bearings, a run-up 10 000 -> 10 400 rad/s in 20 ms at h = 10 us, zero
+housing motion. Checks:
+
+* fmpy.simulate_fmu at host steps 10 us, 100 us and 1 ms: compressor nose orbit equal to the
+  reference within 0.1 % (RMS of the difference over the RMS of the orbit, at the common output
+  times; measured 1e-9: the FMU sub-steps on the same grid with the same coupling);
+* ``fmpy validate`` finds nothing; ``python -m fmpy simulate`` runs it and its CSV matches;
+* libcosim (libcosimpy, in a subprocess) steps it at 100 us and matches the reference;
+* a NaN housing input, a host step below the system step and one above 1 ms give a logged
+  error naming the variable / step and fmi2Discard, no crash;
+* the speed source ``input``: omega_in fed the run-up at the host step ends gives the reference
+  run-up (coupled core, 1 ms host steps);
+* fmi2Get/SetFMUstate: a continuation is bitwise identical;
+* the export refuses what it does not couple (Jacobi, step control, another component).
+"""
+from __future__ import annotations
+
+import csv
+import os
+import subprocess
+import sys
+import zipfile
+
+import numpy as np
+import pytest
+
+fmpy = pytest.importorskip("fmpy")
+
+from fmu_helpers import Inst  # noqa: E402
+from orchestrator.cosim.algorithms import extrapolate as master_extrapolate  # noqa: E402
+from orchestrator.cosim.fmu_export import export_fmu, system_description  # noqa: E402
+from orchestrator.cosim.master import resolve_fmu_paths, run_system  # noqa: E402
+from orchestrator.cosim.results import load_results  # noqa: E402
+from orchestrator.cosim.system_file import load_system_text  # noqa: E402
+
+T_END = 0.02
+SYSTEM = """
+title = "Turbocharger.fmu test: default turbocharger, 10 000 -> 10 400 rad/s in 20 ms"
+[components.rotor]
+fmu = "FlexibleRotor"
+[components.rotor.parameters]
+n_modes = 12
+{speed}
+[components.compressor_bearing]
+fmu = "FloatingRingBearing"
+station = "compressor_bearing"
+[components.turbine_bearing]
+fmu = "FloatingRingBearing"
+station = "turbine_bearing"
+[simulation]
+stop_time = 0.02
+macro_step = 1.0e-5
+output_interval = 1.0e-4
+[master]
+algorithm = "gauss-seidel"
+extrapolation = 0
+linear_implicit = true
+{extra}
+"""
+PROFILE = ("speed.start_speed = 10000.0\nspeed.end_speed = 10400.0\nspeed.ramp_time = 0.02\n"
+           "speed.start_time = 0.0")
+PROBE = ("compressor_nose.x", "compressor_nose.y")
+
+
+def _system(speed=PROFILE, extra=""):
+    return load_system_text(SYSTEM.format(speed=speed, extra=extra))
+
+
+@pytest.fixture(scope="module")
+def case(env, tmp_path_factory):
+    d = _system()
+    out = tmp_path_factory.mktemp("tc_ref")
+    s = run_system(d, out, progress=False, paths=resolve_fmu_paths(d))
+    assert s.status == "completed", s.message
+    ref = load_results(out)
+    fmu = export_fmu(d, cache_dir=os.environ["FRB_COSIM_BUILD_CACHE"])
+    return d, ref, fmu
+
+
+def _orbit_error(ref, t, x, y):
+    """RMS |orbit difference| / RMS |orbit| at the times both have (t on the reference grid)."""
+    k_ref = np.round(ref["time"] / 1e-5).astype(np.int64)
+    k = np.round(np.asarray(t) / 1e-5).astype(np.int64)
+    common, i_ref, i = np.intersect1d(k_ref, k, return_indices=True)
+    assert len(common) >= 20
+    rx, ry = ref[f"rotor.{PROBE[0]}"][i_ref], ref[f"rotor.{PROBE[1]}"][i_ref]
+    d2 = (np.asarray(x)[i] - rx) ** 2 + (np.asarray(y)[i] - ry) ** 2
+    size = np.sqrt(np.mean(rx ** 2 + ry ** 2))
+    assert size > 1e-7  # a real orbit (unbalance response of some um)
+    return float(np.sqrt(np.mean(d2)) / size)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("H", [1e-5, 1e-4, 1e-3])
+def test_equals_frb_cosim_run_at_host_steps(case, H):
+    d, ref, fmu = case
+    r = fmpy.simulate_fmu(str(fmu), stop_time=T_END, output_interval=H, output=["omega", *PROBE])
+    assert abs(r["time"][-1] - T_END) < 1e-12
+    err = _orbit_error(ref, r["time"], r[PROBE[0]], r[PROBE[1]])
+    print(f"H = {H:g} s: orbit RMS difference {err:.2e} of the orbit RMS")
+    assert err < 1e-3
+    np.testing.assert_allclose(r["omega"][-1], ref["rotor.omega"][-1], rtol=1e-12)
+
+
+def test_fmpy_validate_is_clean(case):
+    from fmpy.validation import validate_fmu
+
+    assert validate_fmu(str(case[2])) == []
+    with zipfile.ZipFile(case[2]) as z:
+        names = z.namelist()
+        doc = z.read("documentation/index.html").decode()
+    assert "resources/system.json" in names and "resources/rotor.toml" in names
+    assert "compressor_bearing.housing.Fx_mean" in doc and "host step" in doc
+
+
+@pytest.mark.slow
+def test_fmpy_command_line(case, tmp_path):
+    d, ref, fmu = case
+    csv_file = tmp_path / "out.csv"
+    p = subprocess.run([sys.executable, "-m", "fmpy", "simulate", str(fmu), "--output-interval", "1e-4",
+                        "--stop-time", "0.005", "--output-file", str(csv_file), "--output-variables", *PROBE],
+                       capture_output=True, text=True, timeout=600, env=dict(os.environ))
+    assert p.returncode == 0, (p.stdout + p.stderr)[-2000:]
+    with open(csv_file) as f:
+        rows = list(csv.reader(f))
+    head = [h.strip('"') for h in rows[0]]
+    data = np.array(rows[1:], dtype=float)
+    col = {n: data[:, head.index(n)] for n in head}
+    err = _orbit_error(ref, col["time"], col[PROBE[0]], col[PROBE[1]])
+    assert err < 1e-3
+
+
+def _inst(fmu, tmp_path, h):
+    unzipped = tmp_path / "unzipped"
+    with zipfile.ZipFile(fmu) as z:
+        z.extractall(unzipped)
+    md = fmpy.read_model_description(str(fmu))
+    return Inst(md, str(unzipped), "tc", h=h)
+
+
+@pytest.mark.parametrize("bad, what", [("nan", "compressor_bearing.housing.x"),
+                                      ("small", "below the system's macro step"),
+                                      ("large", "above the largest host step")])
+def test_bad_inputs_are_logged_errors_and_discard(case, tmp_path, bad, what):
+    h = {"nan": 1e-4, "small": 5e-6, "large": 2e-3}[bad]
+    x = _inst(case[2], tmp_path, h)
+    try:
+        assert x.init_status == 0
+        if bad == "nan":
+            assert x.step() == 0
+            x.set(compressor_bearing__housing__x=float("nan"))
+        st = x.step()
+        assert st == 2, x.msgs  # fmi2Discard
+        assert any(what in m for m in x.errors()), x.errors()
+        assert np.all(np.isfinite(x.out()))
+        assert x.step() == 2  # latched
+    finally:
+        x.close()
+
+
+def test_state_restore_continues_bitwise(case, tmp_path):
+    x = _inst(case[2], tmp_path, 1e-4)
+    try:
+        for _ in range(3):
+            assert x.step() == 0
+        state = x.s.getFMUstate()
+        blob = x.s.serializeFMUstate(state)
+        a = [x.out() for _ in range(2) if x.step() == 0]
+        x.s.setFMUstate(x.s.deSerializeFMUstate(blob))
+        x.k = 3
+        b = [x.out() for _ in range(2) if x.step() == 0]
+        assert len(a) == len(b) == 2
+        np.testing.assert_array_equal(np.array(a), np.array(b))
+    finally:
+        x.close()
+
+
+def test_omega_in_speed_source_follows_the_run_up(case):
+    """speed_source = input: omega_in set to the reference profile at each 1 ms host step end
+    (the FMU ramps linearly over the sub-steps) gives the profile run's orbit."""
+    import fmu_bearing
+    import fmu_rotor
+    from fmu_rotor.speed import RunUpProfile
+    from fmu_turbocharger.coupled_core import TurbochargerCore
+
+    d, ref, _fmu = case
+    s = system_description(_system(speed="speed_source = \"input\""))
+    rf = s.pop("rotor_file")
+    core = TurbochargerCore(s, rf, fmu_rotor, fmu_bearing)
+    prof = RunUpProfile(10000.0, 10400.0, 0.02, 0.0)
+    core.reset(0.0, [prof.omega(0.0)])
+    H = 1e-3
+    t, xs, ys, ts = 0.0, [], [], []
+    for k in range(20):
+        core.step(t, H, [prof.omega((k + 1) * H)])
+        t = core.time
+        ts.append(t)
+        xs.append(core.probe_displacements()[0, 0])
+        ys.append(core.probe_displacements()[0, 1])
+    assert _orbit_error(ref, ts, xs, ys) < 1e-3
+    assert abs(core.omega - 10400.0) < 1e-9
+
+
+def test_extrapolation_is_the_masters():
+    from fmu_turbocharger.coupled_core import extrapolate
+
+    rng = np.random.default_rng(1)
+    ts, ys = np.array([3e-5, 2e-5, 1e-5, 0.0]), rng.normal(size=(4, 7))
+    for order in (0, 1, 2):
+        for n in (1, 2, 4):
+            np.testing.assert_array_equal(extrapolate(ts, ys, n, 3.5e-5, order),
+                                          master_extrapolate(ts, ys, n, 3.5e-5, order))
+
+
+@pytest.mark.parametrize("extra, what", [
+    ('algorithm = "jacobi"', "algorithm = 'jacobi' is not supported"),
+    ("[master.step_control]\nenabled = true", "step_control"),
+    ('[components.block]\nfmu = "FloatingRingBearing"', "'block'"),
+])
+def test_export_refuses_what_it_does_not_couple(extra, what):
+    text = SYSTEM.format(speed=PROFILE, extra="")
+    if extra.startswith("algorithm"):
+        text = text.replace('algorithm = "gauss-seidel"', extra)
+    else:
+        text += "\n" + extra + "\n"
+    with pytest.raises(ValueError, match=what):
+        system_description(load_system_text(text))
+
+
+LIBCOSIM_RUNNER = r"""
+import json, os, sys
+import numpy as np
+from libcosimpy.CosimExecution import CosimExecution
+from libcosimpy.CosimSlave import CosimLocalSlave
+from libcosimpy.CosimObserver import CosimObserver
+from libcosimpy.CosimEnums import CosimVariableType
+from libcosimpy._internal import get_last_error_message
+fmu, n, h_ns, out = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
+ex = CosimExecution.from_step_size(step_size=h_ns)
+slave = CosimLocalSlave(fmu_path=fmu, instance_name="tc")
+i = ex.add_local_slave(slave)
+ref = {v.name.decode(): v.reference for v in ex.slave_variables(i)}
+obs = CosimObserver.create_time_series(buffer_size=n + 10)
+ex.add_observer(obs)
+for s in ("compressor_nose.x", "compressor_nose.y"):
+    obs.start_time_series(i, ref[s], CosimVariableType.REAL)
+if not ex.simulate_until(target_time=n * h_ns):
+    raise SystemExit("simulate_until failed: " + get_last_error_message())
+res = {}
+for s in ("compressor_nose.x", "compressor_nose.y"):
+    tp, steps, vals = obs.time_series_real_samples(i, ref[s], from_step=0, sample_count=n + 5)
+    res[s] = np.array(vals)
+    res["time"] = np.array(tp) * 1e-9
+np.savez(out, **res)
+sys.stdout.flush()
+os._exit(0)
+"""
+
+
+@pytest.mark.slow
+def test_libcosim_runs_it(case, tmp_path):
+    pytest.importorskip("libcosimpy")
+    d, ref, fmu = case
+    (tmp_path / "runner.py").write_text(LIBCOSIM_RUNNER)
+    out = tmp_path / "lc.npz"
+    n = 200
+    p = subprocess.run([sys.executable, str(tmp_path / "runner.py"), str(fmu), str(n), str(100_000), str(out)],
+                       capture_output=True, text=True, timeout=600, env=dict(os.environ))
+    assert p.returncode == 0, (p.stdout + p.stderr)[-3000:]
+    r = np.load(out)
+    assert abs(r["time"][-1] - T_END) < 1e-9
+    assert _orbit_error(ref, r["time"], r[PROBE[0]], r[PROBE[1]]) < 1e-3
+
+
+ECOS_RUNNER = r"""
+import json, os, sys
+from ecospy import EcosSimulation, EcosSimulationStructure
+fmu, n, h = sys.argv[1], int(sys.argv[2]), float(sys.argv[3])
+ss = EcosSimulationStructure()
+ss.add_model("tc", fmu)
+sim = EcosSimulation(structure=ss, step_size=h)
+sim.init()
+rows = []
+for _ in range(n):
+    sim.step()
+    rows.append([sim.get_time(), sim.get_real("tc::compressor_nose.x"), sim.get_real("tc::compressor_nose.y")])
+sim.terminate()
+print(json.dumps(rows))
+sys.stdout.flush()
+os._exit(0)
+"""
+
+
+def _ecospy_unavailable():
+    p = subprocess.run([sys.executable, "-c", "import ecospy; ecospy.EcosLib.version()"], capture_output=True,
+                       text=True, timeout=120)
+    if p.returncode == 0:
+        return None
+    return "ecospy cannot be loaded (pip install ecospy; it needs libtbb12): " + \
+        (p.stderr.strip().splitlines() or ["?"])[-1]
+
+
+@pytest.mark.slow
+def test_ecospy_runs_it(case, tmp_path):
+    why = _ecospy_unavailable()
+    if why:
+        pytest.skip(why)
+    d, ref, fmu = case
+    (tmp_path / "runner.py").write_text(ECOS_RUNNER)
+    p = subprocess.run([sys.executable, str(tmp_path / "runner.py"), str(fmu), "20", "1e-3"],
+                       capture_output=True, text=True, timeout=600, env=dict(os.environ))
+    assert p.returncode == 0, (p.stdout + p.stderr)[-3000:]
+    rows = np.array(__import__("json").loads(p.stdout.strip().splitlines()[-1]))
+    assert abs(rows[-1, 0] - T_END) < 1e-9
+    assert _orbit_error(ref, rows[:, 0], rows[:, 1], rows[:, 2]) < 1e-3
