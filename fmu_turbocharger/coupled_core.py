@@ -243,7 +243,9 @@ class TurbochargerCore:
             nxt = base + (k + 1) * h
             if nxt > target + tol:
                 break
-            out.append((cur, nxt - cur, True))
+            # the master's grid: start t0 + k h, length h itself (a length that differs from h in
+            # its last bits would make the rotor refactorize its step matrices)
+            out.append((cur, h, True))
             cur = nxt
             k += 1
         if target - cur > tol:
@@ -266,15 +268,26 @@ class TurbochargerCore:
         H_eff = subs[-1][0] + subs[-1][1] - t
         fr = [(s + dt - t) / H_eff for s, dt, _g in subs]
         speeds = speed_sources.substep_speeds(self.speed, speed_values, self._w_prev, len(subs), fr)
-        acc = np.zeros((self.n_bearings, 2))
-        f_prev = np.array([x.core._outputs[self._hf_idx] for x in self.bearings]).reshape(-1, 2)
+        nb = self.n_bearings
+        acc = np.zeros((nb, 2))
+        f = np.zeros((nb, 2))
+        hf = self._hf_idx
+        bearings = self.bearings
+        h_prev, h_now, mode = self._h_prev, self._h_now, self.housing_mode
+        still = mode == "step_start" and not h_now[:, 2:].any()  # housing at rest: its state is h_now
+        for i, x in enumerate(bearings):
+            f[i] = x.core._outputs[hf]
+            if still:
+                x.housing[:] = h_now[i]
         for (s, dt, on_grid), w in zip(subs, speeds):
-            for i, x in enumerate(self.bearings):
-                housing_state(self.housing_mode, self._h_prev[i], self._h_now[i], s + dt - t, H_eff, x.housing)
+            if not still:
+                for i, x in enumerate(bearings):
+                    housing_state(mode, h_prev[i], h_now[i], s + dt - t, H_eff, x.housing)
             self.system_step(s, dt, w)
-            f_now = np.array([x.core._outputs[self._hf_idx] for x in self.bearings]).reshape(-1, 2)
-            acc += 0.5 * (f_prev + f_now) * dt
-            f_prev = f_now
+            acc += 0.5 * dt * f
+            for i, x in enumerate(bearings):
+                f[i] = x.core._outputs[hf]
+            acc += 0.5 * dt * f
             if on_grid:
                 self._k += 1
         last = subs[-1]

@@ -317,3 +317,31 @@ def test_ecospy_runs_it(case, tmp_path):
     rows = np.array(__import__("json").loads(p.stdout.strip().splitlines()[-1]))
     assert abs(rows[-1, 0] - T_END) < 1e-9
     assert _orbit_error(ref, rows[:, 0], rows[:, 1], rows[:, 2]) < 1e-3
+
+
+def test_host_step_not_a_multiple_of_the_system_step(case):
+    """H = 35 us: three sub-steps of 10 us and one of 5 us per host step (the grid restarts at each
+    host step end); the orbit stays within 0.2 % of the run's (measured 8.1e-4: each change of
+    the sub-step length restarts the bearings' step linearization and drift residual)."""
+    import fmu_bearing
+    import fmu_rotor
+    from fmu_turbocharger.coupled_core import TurbochargerCore
+
+    d, ref, _fmu = case
+    s = system_description(d)
+    rf = s.pop("rotor_file")
+    core = TurbochargerCore(s, rf, fmu_rotor, fmu_bearing)
+    core.reset(0.0)
+    assert [round(dt / 1e-6, 9) for _t, dt, _g in core.substeps(0.0, 3.5e-5)] == [10, 10, 10, 5]
+    H, ts, xs, ys = 3.5e-5, [], [], []
+    for k in range(int(T_END / H)):
+        core.step(k * H, (k + 1) * H - k * H)
+        ts.append(core.time)
+        xs.append(core.probe_displacements()[0, 0])
+        ys.append(core.probe_displacements()[0, 1])
+    # compare at the host step ends that fall on the reference's 100 us output grid (every 700 us)
+    t = np.array(ts)
+    on = np.abs(t / 1e-4 - np.round(t / 1e-4)) < 1e-6
+    err = _orbit_error(ref, t[on], np.array(xs)[on], np.array(ys)[on])
+    print(f"H = 35 us: orbit RMS difference {err:.2e}")
+    assert 0 < err < 2e-3
