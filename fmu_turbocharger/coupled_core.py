@@ -311,17 +311,20 @@ class TurbochargerCore:
         return self._rout[self._iomega + 2:].reshape(-1, 2).copy()
 
     def bearing_outputs(self) -> np.ndarray:
-        """(n_bearings, len(BEARING_OUTPUTS) + 2): BEARING_OUTPUTS, then MEAN_OUTPUTS."""
-        out = np.zeros((self.n_bearings, len(BEARING_OUTPUTS) + 2))
+        """(n_bearings, len(BEARING_OUTPUTS) + 2): BEARING_OUTPUTS, then MEAN_OUTPUTS (a new array)."""
+        nr = len(BEARING_OUTPUTS)
+        out = np.empty((self.n_bearings, nr + 2))
         for i, x in enumerate(self.bearings):
-            out[i, :len(BEARING_OUTPUTS)] = x.core._outputs[self._out_idx]
-            out[i, len(BEARING_OUTPUTS):] = self._hf_mean[i]
+            np.take(x.core._outputs, self._out_idx, out=out[i, :nr])
+        out[:, nr:] = self._hf_mean
         return out
 
     def bearing_flags(self) -> np.ndarray:
         """(n_bearings, 2) contact flags (inner, outer) as booleans."""
-        return np.array([[bool(x.core._outputs[j]) for j in self._flag_idx] for x in self.bearings],
-                        dtype=bool).reshape(-1, 2)
+        out = np.zeros((self.n_bearings, 2), dtype=bool)
+        for i, x in enumerate(self.bearings):
+            out[i] = x.core._outputs[self._flag_idx] != 0.0
+        return out
 
     # ------------------------------------------------------------------ state
     def get_state(self) -> dict:

@@ -66,11 +66,11 @@ class TurbochargerSlave:
 
     def _write_outputs(self):
         c = self.core
-        out = [c.omega, c.phi] + c.probe_displacements().ravel().tolist() + c.bearing_outputs().ravel().tolist()
-        if not all(map(math.isfinite, out)):
+        out = np.concatenate(((c.omega, c.phi), c.probe_displacements().ravel(), c.bearing_outputs().ravel()))
+        if not math.isfinite(out.dot(out)):
             raise self.FmuError("the turbocharger state became non-finite; outputs keep their last values")
-        self.values[self._out0:self._out1] = out
-        self.values[self._flag0:self._flag1] = [bool(f) for f in c.bearing_flags().ravel()]
+        self.values[self._out0:self._out1] = out.tolist()
+        self.values[self._flag0:self._flag1] = c.bearing_flags().ravel().tolist()
 
     def fmu_initialize(self):
         self._build_core(self.value("housing_inputs_at"))
