@@ -37,6 +37,8 @@ from orchestrator.cosim.master import resolve_fmu_paths, run_system  # noqa: E40
 from orchestrator.cosim.results import load_results  # noqa: E402
 from orchestrator.cosim.system_file import load_system_text  # noqa: E402
 
+pytestmark = pytest.mark.slow  # the module's fixture runs frb-cosim run and builds the FMU (> 5 s)
+
 T_END = 0.02
 SYSTEM = """
 title = "Turbocharger.fmu test: default turbocharger, 10 000 -> 10 400 rad/s in 20 ms"
