@@ -347,3 +347,21 @@ def test_host_step_not_a_multiple_of_the_system_step(case):
     err = _orbit_error(ref, t[on], np.array(xs)[on], np.array(ys)[on])
     print(f"H = 35 us: orbit RMS difference {err:.2e}")
     assert 0 < err < 2e-3
+
+
+def test_command_line_export(tmp_path, capsys):
+    from orchestrator.cli.main import main
+
+    sysfile = tmp_path / "tc.toml"
+    sysfile.write_text(SYSTEM.format(speed=PROFILE, extra=""))
+    out = tmp_path / "sub" / "TC.fmu"
+    assert main(["export-fmu", str(sysfile), "--out", str(out)]) == 0
+    assert capsys.readouterr().out.strip() == str(out)
+    md = fmpy.read_model_description(str(out))
+    assert md.coSimulation.modelIdentifier == "Turbocharger"
+    names = [v.name for v in md.modelVariables]
+    assert "omega_in" not in names and "turbine_bearing.housing.vy" in names and "compressor_nose.y" in names
+    bad = tmp_path / "bad.toml"
+    bad.write_text(SYSTEM.format(speed=PROFILE, extra="").replace('algorithm = "gauss-seidel"', 'algorithm = "jacobi"'))
+    assert main(["export-fmu", str(bad), "--out", str(tmp_path / "bad.fmu")]) == 2
+    assert "algorithm = 'jacobi' is not supported" in capsys.readouterr().err
