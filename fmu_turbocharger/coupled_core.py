@@ -27,7 +27,6 @@ copies vendored into the FMU) and imported by module path from them, never by na
 from __future__ import annotations
 
 import importlib
-import math
 
 import numpy as np
 
@@ -348,6 +347,3 @@ class TurbochargerCore:
         self.time, self._base, self._k, self.oil_T = float(s["time"]), float(s["base"]), int(s["k"]), float(s["oil_T"])
         self._w_prev = s["w_prev"]
 
-
-def finite(values) -> bool:
-    return all(math.isfinite(v) for v in values)
