@@ -15,6 +15,8 @@ import json
 import os
 from pathlib import Path
 
+from orchestrator.analysis import units as U
+from orchestrator.analysis.runup import whirl_summary
 from orchestrator.cosim.results import results_path
 
 _CSS = """
@@ -30,11 +32,15 @@ figure img { max-width: 100%; border: 1px solid #ddd; } figcaption { font-size: 
 """
 
 _FIGURES = (
-    ("waterfall_", "Waterfall (3-D and top view) with the 1x and 0.5x order lines"),
+    ("waterfall_", "Waterfall (cascade and top view) with the order lines 1x, 0.5x, 0.5 (omega_J + omega_R) "
+                   "and 0.5 omega_R"),
+    ("bode", "1x amplitude and phase lag against shaft speed (Bode plot)"),
+    ("amplitudes", "Overall, 1x and sub-synchronous whirl amplitude against shaft speed"),
     ("eccentricities", "Film eccentricities against shaft speed (classified ranges shaded)"),
     ("ring_speed_ratios", "Ring speed ratios"),
-    ("omega_eff", "Effective hydrodynamic angular velocities of the films ([Schweizer] eq. A.9)"),
-    ("orbits", "Journal orbits relative to the housing around the middle of each range"),
+    ("omega_eff", "Effective hydrodynamic angular velocities of the films over the shaft angular velocity "
+                  "([Schweizer] eq. A.9)"),
+    ("orbits", "Journal orbits relative to the housing at the middle of each range and at evenly spaced speeds"),
     ("force_spectra", "Bearing force spectra ([RotorNoise] Fig. 5)"),
     ("campbell", "Campbell diagram of the rotor (rotor file's linear bearings) with the measured "
                  "sub-synchronous tracks"),
@@ -53,49 +59,71 @@ def _fmt(v, unit_scale=1.0, digits=4) -> str:
     return _e(v)
 
 
-def _ranges_table(result) -> str:
-    rows = ["<tr><th class='l'>kind</th><th>onset [s]</th><th>end [s]</th><th>onset [Hz]</th>"
-            "<th>end [Hz]</th><th>frequency [Hz]</th><th>f / f<sub>J</sub></th><th>amplitude [&micro;m]</th>"
-            "<th class='l'>bearing</th><th class='l'>channel</th></tr>"]
+def _ranges_table(result, unit) -> str:
+    su = U.speed_unit_name(unit)
+    rows = ["<tr><th class='l'>kind</th><th>onset [s]</th><th>end [s]</th>"
+            f"<th>onset [{su}]</th><th>end [{su}]</th><th>frequency [Hz]</th><th>f / f<sub>J</sub></th>"
+            "<th>amplitude [&micro;m]</th><th class='l'>bearing</th><th class='l'>channel</th></tr>"]
     for r in result["ranges"]:
         rows.append(
             f"<tr><td class='l kind'>{_e(r['kind'])}</td><td>{r['onset_time_s']:.3f}</td>"
-            f"<td>{r['end_time_s']:.3f}</td><td>{r['onset_speed_hz']:.0f}</td><td>{r['end_speed_hz']:.0f}</td>"
+            f"<td>{r['end_time_s']:.3f}</td><td>{float(U.speed_from_hz(r['onset_speed_hz'], unit)):.0f}</td>"
+            f"<td>{float(U.speed_from_hz(r['end_speed_hz'], unit)):.0f}</td>"
             f"<td>{r['frequency_hz']:.1f}</td><td>{r['frequency_ratio']:.3f}</td>"
-            f"<td>{1e6 * r['amplitude_m']:.3f}</td><td class='l'>{_e(r['bearing'])}</td>"
+            f"<td>{U.UM_PER_M * r['amplitude_m']:.3f}</td><td class='l'>{_e(r['bearing'])}</td>"
             f"<td class='l'>{_e(r['channel'])}</td></tr>")
     if not result["ranges"]:
         rows.append("<tr><td class='l' colspan='10'>no speed ranges (see the notes)</td></tr>")
     return "<table>" + "".join(rows) + "</table>"
 
 
-def _responses_table(resp) -> str:
-    rows = ["<tr><th class='l'>response</th><th>value</th></tr>"]
+def _responses_table(resp, unit) -> str:
+    """The responses in engineering units (um, the speed unit, W), with readable names."""
+    rows = ["<tr><th class='l'>response</th><th>value</th><th class='l'>unit</th></tr>"]
     for k, v in resp.items():
-        rows.append(f"<tr><td class='l'>{_e(k)}</td><td>{_fmt(v)}</td></tr>")
+        name, value, u = U.response_display(k, v, unit)
+        rows.append(f"<tr><td class='l' title='{_e(k)}'>{_e(name)}</td><td>{_fmt(value)}</td>"
+                    f"<td class='l'>{_e(u)}</td></tr>")
     return "<table>" + "".join(rows) + "</table>"
 
 
-def _info_table(result, info, run) -> str:
+def _short_path(p) -> str:
+    """A path as the report shows it: relative to the working directory when inside it, else its
+    last two parts (no absolute machine paths in a page that is passed around)."""
+    if not p:
+        return ""
+    p = Path(str(p))
+    try:
+        return str(p.resolve().relative_to(Path.cwd().resolve()))
+    except (ValueError, OSError):
+        return str(Path(*p.parts[-2:])) if len(p.parts) >= 2 else p.name
+
+
+def _info_table(result, info, run, unit) -> str:
     md = info.get("metadata", {}) or {}
     sim = md.get("simulation", {}) or {}
     master = md.get("master", {}) or {}
     t = run.t
+    lo, hi = result["speed_range_hz"]
     items = [
-        ("results", result["results"]),
-        ("system file", md.get("system_path") or "(embedded default)"),
+        ("results", _short_path(result["results"])),
+        ("system file", _short_path(md.get("system_path")) or "(embedded default)"),
         ("status", result["status"] + (f" &ndash; {_e(info['message'])}" if info.get("message") else "")),
         ("rows", f"{info['rows']} (t = {t[0]:.4g} ... {t[-1]:.4g} s)"),
-        ("macro step / output interval", f"{sim.get('macro_step', '?')} s / {sim.get('output_interval', '?')} s"),
+        ("macro step / output interval", f"{_us(sim.get('macro_step'))} / {_us(sim.get('output_interval'))}"),
         ("master", f"{master.get('algorithm', '?')}, extrapolation {master.get('extrapolation', '?')}"),
-        ("shaft speed", f"{result['speed_range_hz'][0]:.0f} ... {result['speed_range_hz'][1]:.0f} Hz "
-                        f"({result['shaft_speed_channel']})"),
+        ("shaft speed", f"{U.format_speed(lo, unit)} ... {U.format_speed(hi, unit)} ({result['shaft_speed_channel']})"),
+        ("sub-synchronous whirl", whirl_summary(result, unit)),
         ("bearings", ", ".join(f"{b.name} ({'fixed ring' if b.fixed else 'floating ring'}) on {b.rotor}.{b.station}"
                                for b in run.bearings) or "none"),
         ("versions", ", ".join(f"{k} {v}" for k, v in (info.get("versions") or {}).items())),
     ]
     return "<table>" + "".join(f"<tr><th class='l'>{_e(k)}</th><td class='l'>{v if k == 'status' else _e(v)}</td></tr>"
                                for k, v in items) + "</table>"
+
+
+def _us(v) -> str:
+    return f"{1e6 * v:.4g} \u00b5s" if isinstance(v, (int, float)) else "?"
 
 
 def _figure_html(png: Path, html_dir: Path, caption: str) -> str:
@@ -109,7 +137,7 @@ def _figure_html(png: Path, html_dir: Path, caption: str) -> str:
             f"<figcaption>{_e(png.stem)}: {_e(caption)}{link}</figcaption></figure>")
 
 
-def build_html(result, info, run, notes, pngs, html_dir) -> str:
+def build_html(result, info, run, notes, pngs, html_dir, speed_unit=U.DEFAULT_SPEED_UNIT) -> str:
     figs = []
     for prefix, caption in _FIGURES:
         for p in [q for q in pngs if q.name.startswith(prefix)]:       # in the order written
@@ -125,15 +153,23 @@ def build_html(result, info, run, notes, pngs, html_dir) -> str:
 (synchronous; Sub1/Sub2 inner-film whirl exciting the conical/translational forward mode near
 0.5 (&omega;<sub>J</sub> + &omega;<sub>R</sub>); Sub3 outer-film whirl near 0.5 &omega;<sub>R</sub>;
 Total Instability: inner and outer whirl at one frequency with eccentricities near 1, [Schweizer] &sect;3).</p>
-<h2>Run</h2>{_info_table(result, info, run)}{note_html}
-<h2>Classification of the run-up</h2>{_ranges_table(result)}
-<h2>Responses</h2><div class="cols">{_responses_table(result["responses"])}</div>
+<h2>Run</h2>{_info_table(result, info, run, speed_unit)}{note_html}
+<h2>Classification of the run-up</h2>{_ranges_table(result, speed_unit)}
+<h2>Responses</h2><div class="cols">{_responses_table(result["responses"], speed_unit)}</div>
 <h2>Figures</h2>{''.join(figs) or '<p>no figures</p>'}
 </body></html>
 """
 
 
-def write_report(results_dir, out=None, *, channels=(), times=None, **options) -> Path:
+def _strip_paths(text: str, results_dir: Path) -> str:
+    """A note without the absolute path of the results directory."""
+    for p in {str(results_dir.resolve()), str(results_dir)}:
+        text = text.replace(p + os.sep, "").replace(p, ".")
+    return text
+
+
+def write_report(results_dir, out=None, *, channels=(), times=None, speed_unit=U.DEFAULT_SPEED_UNIT,
+                 **options) -> Path:
     """Analyse the run, write analysis.json, the plots (extra waterfalls of ``channels``, orbits
     at ``times`` [s]) and the HTML page; returns the page."""
     from orchestrator.analysis.analysis_plots import analysis_plots
@@ -148,10 +184,12 @@ def write_report(results_dir, out=None, *, channels=(), times=None, **options) -
     out = Path(out) if out else src.parent / "report.html"
     out.parent.mkdir(parents=True, exist_ok=True)
     try:
-        files = analysis_plots(src, result=result, run=run, classified=cl, channels=channels, times=times)
+        files = analysis_plots(src, result=result, run=run, classified=cl, channels=channels, times=times,
+                               speed_unit=speed_unit)
     except Exception as exc:  # noqa: BLE001 - the page still shows the classification
         files = []
         notes = notes + [f"plots failed: {type(exc).__name__}: {exc}"]
     pngs = [f for f in files if f.suffix == ".png"]
-    out.write_text(build_html(result, run.info, run, notes, pngs, out.parent.resolve()))
+    notes = [_strip_paths(n, src.parent) for n in notes]
+    out.write_text(build_html(result, run.info, run, notes, pngs, out.parent.resolve(), speed_unit))
     return out

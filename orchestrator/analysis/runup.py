@@ -155,3 +155,19 @@ def format_table(result: dict) -> str:
     if not result["ranges"]:
         lines.append("(no speed ranges)")
     return "\n".join(lines)
+
+
+def whirl_summary(result: dict, speed_unit: str = "rpm") -> str:
+    """One line for a run's summary: whether the classification found sub-synchronous whirl, and
+    which kinds over which shaft speeds (speed in ``speed_unit``, docs/plots.md)."""
+    from orchestrator.analysis.units import format_speed
+
+    subs = [r for r in result.get("ranges", []) if r["kind"] != "synchronous"]
+    if not subs:
+        return "none: synchronous (1x) response only over " + \
+            f"{format_speed(result['speed_range_hz'][0], speed_unit)} ... " \
+            f"{format_speed(result['speed_range_hz'][1], speed_unit)}"
+    parts = [f"{r['kind']} {format_speed(r['onset_speed_hz'], speed_unit)} ... "
+             f"{format_speed(r['end_speed_hz'], speed_unit)} ({r['frequency_ratio']:.2f} x, "
+             f"{1e6 * r['amplitude_m']:.2g} um, {r['bearing']})" for r in subs]
+    return "yes: " + "; ".join(parts)

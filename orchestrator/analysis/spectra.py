@@ -186,9 +186,19 @@ def dtft(w: Windows, seg, f, t0) -> complex:
 # ----------------------------------------------------------------------------------- classification
 
 
+def detrend(segs):
+    """Per row, the residual of a least-squares straight line a + b k (k = sample index): a run-up's
+    drift and static offset within a window, which mean removal alone leaks into the low bins."""
+    n = segs.shape[-1]
+    k = np.arange(n, dtype=float) - 0.5 * (n - 1)
+    mean = segs.mean(axis=-1, keepdims=True)
+    slope = (segs * k).sum(axis=-1, keepdims=True) / float(np.sum(k * k))
+    return segs - mean - slope * k
+
+
 def amplitude_spectrogram(t, x, speed_hz, window_s=None, overlap=0.75, max_windows=400):
     """Short-time amplitude spectra of a channel for display (the windows of :func:`make_windows`,
-    window mean removed).
+    each window's straight-line trend removed, :func:`detrend`).
 
     Real ``x``: one-sided amplitude spectrum (a tone A cos(2 pi f t) shows A).  Complex ``x``
     (x + i y): two-sided, negative frequencies = backward whirl (A e^{i 2 pi f t} shows A at +f).
@@ -202,8 +212,7 @@ def amplitude_spectrogram(t, x, speed_hz, window_s=None, overlap=0.75, max_windo
     keep = np.arange(len(w.starts))
     if len(keep) > max_windows:
         keep = np.linspace(0, len(keep) - 1, max_windows).round().astype(int)
-    seg = segments(w, xu)[keep]
-    seg = seg - seg.mean(axis=1, keepdims=True)
+    seg = detrend(segments(w, xu)[keep])
     if np.iscomplexobj(seg):
         freqs, amp = w.freqs, np.abs(spectra(w, seg))
     else:

@@ -1,7 +1,7 @@
 """``frb-cosim analyze`` and ``frb-cosim report``.
 
 ``frb-cosim analyze RESULTS_DIR [--json FILE] [--plots] [--channel CH ...] [--orbit-time T ...]
-[--window S] [--rel-threshold X] [--ti-eps E]`` classifies the run-up (orchestrator.analysis.runup), writes
+[--window S] [--rel-threshold X] [--ti-eps E] [--speed-unit rpm|hz]`` classifies the run-up (orchestrator.analysis.runup), writes
 RESULTS_DIR/analysis.json (contract "frb-cosim analysis 1", docs/analysis.md) and prints the
 table of speed ranges; ``--plots`` also writes the analysis plots (orchestrator.analysis.analysis_plots)
 into RESULTS_DIR/analysis/.
@@ -14,6 +14,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from orchestrator.analysis.units import DEFAULT_SPEED_UNIT, SPEED_UNITS
+
 
 def _add_options(p) -> None:
     p.add_argument("--channel", action="append", default=[], metavar="CH",
@@ -24,6 +26,8 @@ def _add_options(p) -> None:
                    help="short-time window [s] (default: 1/sqrt(shaft acceleration in Hz/s))")
     p.add_argument("--rel-threshold", type=float, default=None, metavar="X",
                    help="sub-synchronous amplitude / 1x amplitude that counts (default 0.2)")
+    p.add_argument("--speed-unit", choices=SPEED_UNITS, default=DEFAULT_SPEED_UNIT,
+                   help="shaft speed unit on the plot axes and in the report (default rpm; docs/plots.md)")
     p.add_argument("--ti-eps", type=float, default=None, metavar="E",
                    help="Total Instability: inner and outer eccentricity above E (default 0.85)")
 
@@ -82,7 +86,7 @@ def cmd_analyze(args) -> int:
         from orchestrator.analysis.analysis_plots import analysis_plots
 
         files = analysis_plots(src, result=result, run=run, classified=cl, channels=args.channel,
-                               times=args.orbit_time or None)
+                               times=args.orbit_time or None, speed_unit=args.speed_unit)
         print(f"plots:    {len(files)} files in {files[0].parent}" if files else "plots:    none")
     print(f"analysis: {dst}")
     return 0
@@ -92,6 +96,6 @@ def cmd_report(args) -> int:
     from orchestrator.analysis.report import write_report
 
     path = write_report(args.results_dir, out=args.out, channels=args.channel, times=args.orbit_time or None,
-                        **_options(args))
+                        speed_unit=args.speed_unit, **_options(args))
     print(f"report:   {path}")
     return 0

@@ -1,11 +1,13 @@
 """``frb-cosim run`` and ``frb-cosim export``: run a system file, export its results.
 
 ``frb-cosim run [SYSTEM_FILE] [--stop-time T] [--macro-step H] [--out DIR] [--reference]
-[--no-plots] [--fmu-dir DIR] [--no-progress] [--overwrite]`` builds the built-in FMUs the system needs into a
+[--no-plots] [--speed-unit rpm|hz] [--fmu-dir DIR] [--no-progress] [--overwrite]`` builds the built-in FMUs
+the system needs into a
 content-keyed build cache (reused across runs; ``--fmu-dir``, else ``$FRB_COSIM_BUILD_CACHE``,
 else ``~/.cache/frb-cosim/fmus``), runs the co-simulation (or, with ``--reference``, the
 monolithic reference of orchestrator.reference.monolithic), writes ``OUT/results.h5`` and the standard
-plots, and prints a summary. Without SYSTEM_FILE it runs the default turbocharger run-up
+plots, and prints a summary, with whether the classification (orchestrator.analysis.runup) found
+sub-synchronous whirl. Without SYSTEM_FILE it runs the default turbocharger run-up
 (orchestrator/data/default_turbocharger.toml). Exit code 0 completed, 1 failed, 130 interrupted,
 2 for bad input, also for an OUT that another run is using (its lock, OUT/.frb-cosim.lock) or
 that holds an earlier run's results (replace them with ``--overwrite``).
@@ -18,6 +20,8 @@ from __future__ import annotations
 import sys
 import time
 from pathlib import Path
+
+from orchestrator.analysis.units import DEFAULT_SPEED_UNIT, SPEED_UNITS
 
 
 def register(subparsers) -> None:
@@ -36,6 +40,8 @@ def register(subparsers) -> None:
     p.add_argument("--reference", action="store_true",
                    help="run the monolithic reference (one ODE, scipy) instead of the co-simulation")
     p.add_argument("--no-plots", action="store_true", help="do not write the standard plots")
+    p.add_argument("--speed-unit", choices=SPEED_UNITS, default=DEFAULT_SPEED_UNIT,
+                   help="shaft speed unit on the plot axes and in the summary (default rpm; docs/plots.md)")
     p.add_argument("--fmu-dir", default=None, metavar="DIR", help="build cache for the built-in FMUs")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--overwrite", action="store_true",
@@ -51,57 +57,45 @@ def register(subparsers) -> None:
 
 
 def cmd_run(args) -> int:
-    from orchestrator.cosim.system_file import DEFAULT_SYSTEM_FILE, load_system_file
+    from orchestrator.api import execute
+    from orchestrator.cosim.system_file import DEFAULT_SYSTEM_FILE
 
-    from orchestrator.cosim.results import prepare_output, release_output
-
-    path = Path(args.system_file) if args.system_file else DEFAULT_SYSTEM_FILE
-    definition = load_system_file(path)
-    out = Path(args.out) if args.out else Path("results") / path.stem
-    # the lock of OUT before anything in it is created or truncated (a second run into it is
-    # refused, the first one's files are never touched), held until the plots are written
-    token = prepare_output(out, getattr(args, "overwrite", False))
-    try:
-        return _run(args, path, definition, out)
-    finally:
-        release_output(token)
-
-
-def _run(args, path, definition, out) -> int:
     t0 = time.perf_counter()
-    if args.reference:
-        try:
-            from orchestrator.reference.monolithic import run_reference
-        except ModuleNotFoundError as exc:
-            if exc.name in ("orchestrator.reference.monolithic",):
-                raise ValueError("--reference needs the monolithic reference (orchestrator/reference/monolithic.py), "
-                                 "which this installation does not have") from None
-            raise
-        summary = run_reference(definition, out, stop_time=args.stop_time, macro_step=args.macro_step,
-                                progress=not args.no_progress)
-        print(summary)
-        status = summary.status
-    else:
-        from orchestrator.cosim.master import run_system
-
+    path = Path(args.system_file) if args.system_file else DEFAULT_SYSTEM_FILE
+    out = Path(args.out) if args.out else Path("results") / path.stem
+    if not args.reference:
         print(f"frb-cosim run: {path} -> {out}", file=sys.stderr)
-        summary = run_system(definition, out, stop_time=args.stop_time, macro_step=args.macro_step,
-                             progress=not args.no_progress, fmu_dir=args.fmu_dir)
-        status = summary.status
-    if not args.no_plots and status != "interrupted":
-        try:
-            from orchestrator.analysis.run_plots import standard_plots
 
-            files = standard_plots(out)
-        except Exception as exc:  # noqa: BLE001 - a plot must not hide the run's result
-            print(f"frb-cosim run: plots failed: {type(exc).__name__}: {exc}", file=sys.stderr)
-        else:
-            if files:
-                print("plots:           " + ", ".join(f.name for f in files))
+    def log(msg):
+        print(f"frb-cosim run: {msg}", file=sys.stderr)
+
+    summary, files, out = execute(path, out, overwrite=getattr(args, "overwrite", False),
+                                  progress=not args.no_progress, fmu_dir=args.fmu_dir, reference=args.reference,
+                                  plots=not args.no_plots, speed_unit=args.speed_unit, log=log,
+                                  stop_time=args.stop_time, macro_step=args.macro_step)
+    status = summary.status
+    if args.reference:
+        print(summary)
+    if files:
+        print("plots:           " + ", ".join(f.name for f in files))
     if not args.reference:
         print(summary.format())
+    if status != "interrupted" and summary.results_path:
+        print("whirl:           " + _whirl(out, args.speed_unit))
     print(f"total wall time: {time.perf_counter() - t0:.1f} s")
     return {"completed": 0, "interrupted": 130}.get(status, 1)
+
+
+def _whirl(out, speed_unit) -> str:
+    """The classification's verdict on sub-synchronous whirl (orchestrator.analysis.runup)."""
+    from orchestrator.analysis.runup import run_analysis, whirl_summary
+
+    try:
+        result, _, _, notes = run_analysis(out)
+    except Exception as exc:  # noqa: BLE001 - the run's own summary stands without it
+        return f"not classified ({type(exc).__name__}: {exc})"
+    line = whirl_summary(result, speed_unit)
+    return line + ("" if result["ranges"] or not notes else f" [{notes[-1]}]")
 
 
 def cmd_export(args) -> int:

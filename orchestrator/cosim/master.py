@@ -35,7 +35,6 @@ import dataclasses
 import fnmatch
 import math
 import signal
-import sys
 import threading
 import time as _time
 from functools import partial
@@ -48,6 +47,7 @@ from orchestrator.cosim.fmu_runner import FmuCallError, builtin_fmu
 from orchestrator.cosim.plan import CouplingError, System, build_plans
 from orchestrator.cosim.results import ResultWriter
 from orchestrator.cosim.step_control import controlled_steps
+from orchestrator.cosim.progress import ProgressBar as _ProgressBar
 from orchestrator.cosim.summary import SUMMARY_FINAL, SUMMARY_MAX, RunSummary
 from orchestrator.cosim.system_file import BUILTIN_FMUS, SystemDefinition, fmu_options
 
@@ -227,47 +227,6 @@ class _Recorder:
         return {self.names[i]: float(row[i]) for i in self.sum_fin} if row is not None else {}
 
 
-class _ProgressBar:
-    """A tqdm bar of the simulated time on stderr, redrawn at most every 0.25 s (none without tqdm)."""
-
-    __slots__ = ("bar", "t0", "shown", "last")
-
-    def __init__(self, enabled: bool, t0: float, t_end: float):
-        self.bar = None
-        self.t0 = self.shown = t0
-        self.last = _pc()
-        if not enabled:
-            return
-        try:
-            from tqdm import tqdm
-
-            self.bar = tqdm(total=round(t_end - t0, 12), unit="s", unit_scale=False, desc="simulated time",
-                            bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.4g}/{total:.4g} s "
-                                       "[{elapsed}<{remaining}, {rate_fmt}]", file=sys.stderr, dynamic_ncols=True)
-        except Exception:  # noqa: BLE001
-            self.bar = None
-
-    def update(self, t: float):
-        if self.bar is None:
-            return
-        now = _pc()
-        if now - self.last > 0.25:
-            self.bar.update(t - self.shown)
-            self.shown, self.last = t, now
-
-    def set(self, t: float):
-        if self.bar is not None:
-            self.bar.n = t - self.t0
-            self.bar.refresh()
-
-    def close(self, t: float | None):
-        """Close the bar, first advancing it to ``t`` unless ``t`` is None."""
-        if self.bar is not None:
-            if t is not None:
-                self.bar.update(max(0.0, t - self.shown))
-            self.bar.close()
-
-
 class _Clock:
     """End time and number of the last good macro step."""
 
@@ -359,7 +318,8 @@ def _loop(sysm: System, d: SystemDefinition, writer: ResultWriter, progress: boo
         _initialize(sysm, plans, t0, t_end)  # (numba compiles on a cold cache happen here: setup, not loop time)
         record(t0)
         record.fmi_time = 0.0
-        loop0 = bar.last = _pc()
+        loop0 = _pc()
+        bar.start()            # the ETA counts from the stepping alone, not the setup
         if sigint.flag:
             raise KeyboardInterrupt
         if not m.step_control:
