@@ -6,7 +6,7 @@ import sys
 
 import pytest
 
-from fmu_bearing.film.reference_charts import RAIMONDI_BOYD
+from fmu_bearing.film.reference_charts import RAIMONDI_BOYD, RAIMONDI_BOYD_ATTITUDE
 from fmu_bearing.film.design_chart import chart_point
 from orchestrator.cli.main import main
 
@@ -68,3 +68,29 @@ def test_console_script_entry_point():
                           "--format", "json"], capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr
     assert json.loads(res.stdout)[0]["eps"] == 0.5
+
+
+@pytest.mark.parametrize("b_over_d,eps,att_ref,p_ref", RAIMONDI_BOYD_ATTITUDE)
+def test_attitude_and_pressure_ratio_match_raimondi_boyd(b_over_d, eps, att_ref, p_ref):
+    """Attitude angle and P/pmax of the shipped table against Raimondi & Boyd's (their finite
+    difference solution with the Reynolds boundary condition; ours Swift-Stieber by
+    mass-conserving cavitation): within 5 deg (the largest gaps at small eps, where the attitude
+    is most sensitive to the cavitation boundary) and 4 % (3.3 % at eps 0.97, 1 % elsewhere)."""
+    r = chart_point(b_over_d, eps)
+    assert r["attitude_deg"] == pytest.approx(att_ref, abs=5.0)
+    assert r["p_ratio"] == pytest.approx(p_ref, rel=0.04)
+
+
+def test_chart_figure_has_reference_markers_on_every_panel():
+    """chart.png: four panels (S, attitude, friction, P/pmax), Raimondi & Boyd markers on each for
+    B/D = 1, and P/pmax plotted, not only printed."""
+    from fmu_bearing.film.design_chart import chart_figure
+
+    fig = chart_figure([1.0], [0.3, 0.7])
+    axes = fig.axes
+    assert [a.get_ylabel() for a in axes] == ["S [-]", "attitude angle [deg]", "(R/C) f [-]", "P / p_max [-]"]
+    for ax in axes:
+        crosses = [ln for ln in ax.lines if ln.get_marker() == "x" and len(ln.get_xdata()) == 7]
+        assert crosses, ax.get_title()
+    p_line = axes[3].lines[0]
+    assert max(p_line.get_ydata()) < 0.6 and min(p_line.get_ydata()) > 0.0

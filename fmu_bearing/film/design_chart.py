@@ -70,35 +70,50 @@ def chart(b_over_d_values, eps_values, source: str = "table", table=None) -> lis
             for e in eps_values]
 
 
-def plot_chart(b_over_d_values, eps_marks, path, source: str = "table", table=None) -> None:
-    """Sommerfeld number, attitude angle and friction variable against eps (PNG/PDF)."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+def chart_figure(b_over_d_values, eps_marks, source: str = "table", table=None):
+    """Sommerfeld number, attitude angle, friction variable and P/pmax against eps, with the
+    Raimondi & Boyd values (black crosses) on every panel that has them; a matplotlib Figure
+    (no pyplot: the caller's backend is untouched)."""
+    from matplotlib.figure import Figure
+
+    from .reference_charts import RAIMONDI_BOYD_ATTITUDE
 
     eps_line = np.linspace(0.02, 0.98, 60)
-    fig, axes = plt.subplots(1, 3, figsize=(13, 4.2))
+    fig = Figure(figsize=(15, 4.2), layout="constrained")
+    axes = fig.subplots(1, 4)
+    keys = ("sommerfeld", "attitude_deg", "friction_variable", "p_ratio")
     for b in b_over_d_values:
         rows = chart([b], eps_line, source, table)
         marks = chart([b], eps_marks, source, table)
-        for ax, key in zip(axes, ("sommerfeld", "attitude_deg", "friction_variable")):
+        for ax, key in zip(axes, keys):
             line, = ax.plot(eps_line, [r[key] for r in rows], label=f"B/D = {b:g}")
             ax.plot(eps_marks, [r[key] for r in marks], "o", color=line.get_color())
-        published = [row for row in RAIMONDI_BOYD if abs(row[0] - b) < 1e-9]
-        if published:
-            e_pub = [row[1] for row in published]
-            axes[0].plot(e_pub, [row[2] for row in published], "kx")
-            axes[2].plot(e_pub, [row[3] for row in published], "kx")
+        pub = [row for row in RAIMONDI_BOYD if abs(row[0] - b) < 1e-9]
+        if pub:
+            axes[0].plot([r[1] for r in pub], [r[2] for r in pub], "kx")
+            axes[2].plot([r[1] for r in pub], [r[3] for r in pub], "kx")
+        pub = [row for row in RAIMONDI_BOYD_ATTITUDE if abs(row[0] - b) < 1e-9]
+        if pub:
+            axes[1].plot([r[1] for r in pub], [r[2] for r in pub], "kx")
+            axes[3].plot([r[1] for r in pub], [r[3] for r in pub], "kx")
     axes[0].set_yscale("log")
     axes[2].set_yscale("log")
-    for ax, title in zip(axes, ("Sommerfeld number S", "attitude angle [deg]",
-                                "friction variable (R/C) f")):
-        ax.set_xlabel("eccentricity ratio eps")
+    for ax, title, ylabel in zip(axes, ("Sommerfeld number", "attitude angle", "friction variable",
+                                        "unit load / peak film pressure"),
+                                 ("S [-]", "attitude angle [deg]", "(R/C) f [-]", "P / p_max [-]")):
+        ax.set_xlabel("eccentricity ratio eps [-]")
+        ax.set_ylabel(ylabel)
         ax.set_title(title)
+        ax.set_xlim(0, 1)
         ax.grid(True, which="both", alpha=0.3)
-    axes[0].plot([], [], "kx", label="Raimondi & Boyd 1958")
-    axes[0].legend()
+    axes[1].set_ylim(0, 90)
+    axes[3].set_ylim(0, 0.6)
+    axes[0].plot([], [], "kx", label="Raimondi & Boyd 1958\n(attitude, P/pmax: B/D = 1)")
+    axes[0].legend(fontsize=8)
     fig.suptitle(f"Plain 360 deg journal bearing, Swift-Stieber cavitation ({source})")
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
+    return fig
+
+
+def plot_chart(b_over_d_values, eps_marks, path, source: str = "table", table=None) -> None:
+    """:func:`chart_figure` written to ``path`` (format from the extension, e.g. .png, .pdf)."""
+    chart_figure(b_over_d_values, eps_marks, source, table).savefig(path)

@@ -14,3 +14,12 @@ RAIMONDI_BOYD = [
     (0.25, 0.6, 1.07, 26.7), (0.25, 0.8, 0.261, 8.80), (0.25, 0.9, 0.0736, 3.50),
     (0.25, 0.97, 0.0101, 0.922),
 ]
+
+#: Raimondi & Boyd (1958), the same source and table, full bearing B/D = 1: (B/D, eps, attitude
+#: angle phi [deg], P/pmax = unit load / maximum film pressure).  Drawn on the attitude and
+#: pressure panels of ``frb-cosim chart --plot``; tests/test_design_chart.py compares.
+RAIMONDI_BOYD_ATTITUDE = [
+    (1.0, 0.1, 79.50, 0.540), (1.0, 0.2, 74.02, 0.529), (1.0, 0.4, 63.10, 0.484),
+    (1.0, 0.6, 50.58, 0.415), (1.0, 0.8, 36.24, 0.313), (1.0, 0.9, 26.45, 0.247),
+    (1.0, 0.97, 15.47, 0.152),
+]

@@ -1,4 +1,4 @@
-"""Plots of a study analysis (PNG, matplotlib Agg).
+"""Plots of a study analysis (PNG; matplotlib Figures without pyplot, the backend untouched).
 
 * ``sensitivity.png``: the redundancy-analysis sensitivity in percent per variable ([Koutsovasilis]
   Fig. 3 and 5), next to the per-response shares |b_ij| / sum_k |b_ik| as a heat map;
@@ -15,21 +15,26 @@ import re
 from pathlib import Path
 
 import numpy as np
+from matplotlib.figure import Figure
+
+from orchestrator.analysis.units import response_display
 
 
-def _mpl():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
+def _subplots(nrows=1, ncols=1, *, figsize=None, squeeze=True, gridspec_kw=None):
+    """A plain Figure and its axes (no pyplot: no backend switch, no figure registry)."""
+    fig = Figure(figsize=figsize)
+    return fig, fig.subplots(nrows, ncols, squeeze=squeeze, gridspec_kw=gridspec_kw)
 
 
-def _save(fig, path: Path, plt) -> Path:
+def _save(fig, path: Path) -> Path:
     fig.savefig(path, dpi=110)
-    plt.close(fig)
     return path
+
+
+def _display(name: str):
+    """(factor, axis label) of a response in engineering units (docs/plots.md: lengths in um)."""
+    readable, factor, unit = response_display(name, 1.0)
+    return (factor if factor is not None else 1.0), f"{name} [{unit}]"
 
 
 def _safe(name: str) -> str:
@@ -37,13 +42,12 @@ def _safe(name: str) -> str:
 
 
 def sensitivity_plot(sens: dict, path, title: str = "") -> Path:
-    plt = _mpl()
     variables = sens["variables"]
     order = sorted(range(len(variables)), key=lambda j: -sens["percent"][variables[j]])
     names = [variables[j] for j in order]
     pct = [sens["percent"][n] for n in names]
     resp = sens["responses"]
-    fig, axes = plt.subplots(1, 2, figsize=(12, max(3.0, 0.45 * len(names) + 1.5)),
+    fig, axes = _subplots(1, 2, figsize=(12, max(3.0, 0.45 * len(names) + 1.5)),
                              gridspec_kw={"width_ratios": [1, max(1.0, 0.35 * len(resp))]})
     ax = axes[0]
     y = np.arange(len(names))
@@ -65,14 +69,13 @@ def sensitivity_plot(sens: dict, path, title: str = "") -> Path:
     if title:
         fig.suptitle(title, fontsize=10)
     fig.tight_layout()
-    return _save(fig, Path(path), plt)
+    return _save(fig, Path(path))
 
 
 def response_surface_plots(fits: dict, sens: dict | None, meta: dict, out_dir) -> list[Path]:
     """One figure per fitted response; axes in physical parameter values."""
     from orchestrator.study.response_surface import predict
 
-    plt = _mpl()
     data = fits["_data"]
     v, r, names, resp = data["v"], data["r"], data["variables"], data["responses"]
     m = len(names)
@@ -86,7 +89,8 @@ def response_surface_plots(fits: dict, sens: dict | None, meta: dict, out_dir) -
             pair = sorted(range(m), key=lambda j: -share.get(names[j], 0.0))[:2]
         else:
             pair = list(range(min(2, m)))
-        fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
+        fig, axes = _subplots(1, 2, figsize=(11, 4.5))
+        k_disp, lab = _display(name)
         ax = axes[0]
         if len(pair) == 2:
             a, b = pair
@@ -94,11 +98,11 @@ def response_surface_plots(fits: dict, sens: dict | None, meta: dict, out_dir) -
             A, Bm = np.meshgrid(g, g)
             grid = np.full((A.size, m), 0.5)
             grid[:, a], grid[:, b] = A.ravel(), Bm.ravel()
-            Z = predict(f, grid).reshape(A.shape)
+            Z = k_disp * predict(f, grid).reshape(A.shape)
             xa, xb = _physical(A, names[a], meta), _physical(Bm, names[b], meta)
             cs = ax.contourf(xa, xb, Z, levels=20, cmap="viridis")
-            fig.colorbar(cs, ax=ax, label=name)
-            sc = ax.scatter(_physical(v[:, a], names[a], meta), _physical(v[:, b], names[b], meta), c=r[:, i],
+            fig.colorbar(cs, ax=ax, label=lab)
+            sc = ax.scatter(_physical(v[:, a], names[a], meta), _physical(v[:, b], names[b], meta), c=k_disp * r[:, i],
                             cmap="viridis", vmin=Z.min(), vmax=Z.max(), edgecolors="k", s=30)
             del sc
             ax.set_xlabel(names[a], fontsize=8)
@@ -112,22 +116,24 @@ def response_surface_plots(fits: dict, sens: dict | None, meta: dict, out_dir) -
         else:
             a = pair[0]
             g = np.linspace(0, 1, 101)[:, None]
-            ax.plot(_physical(g[:, 0], names[a], meta), predict(f, g), "-")
-            ax.plot(_physical(v[:, a], names[a], meta), r[:, i], "o")
+            ax.plot(_physical(g[:, 0], names[a], meta), k_disp * predict(f, g), "-")
+            ax.plot(_physical(v[:, a], names[a], meta), k_disp * r[:, i], "o")
             ax.set_xlabel(names[a], fontsize=8)
-            ax.set_ylabel(name)
+            ax.set_ylabel(lab)
         ax = axes[1]
-        fitted = predict(f, v)
-        ax.plot(r[:, i], fitted, "o")
-        lim = [min(r[:, i].min(), fitted.min()), max(r[:, i].max(), fitted.max())]
+        fitted = k_disp * predict(f, v)
+        sim = k_disp * r[:, i]
+        ax.plot(sim, fitted, "o")
+        lim = [min(sim.min(), fitted.min()), max(sim.max(), fitted.max())]
         ax.plot(lim, lim, "k--", lw=0.8)
         q2 = "n/a" if not math.isfinite(f["q2"]) else f"{f['q2']:.3f}"
         r2 = "n/a" if not math.isfinite(f["r2"]) else f"{f['r2']:.3f}"
         ax.set_title(f"R^2 = {r2}, leave-one-out Q^2 = {q2}, {f['n_runs']} runs", fontsize=9)
-        ax.set_xlabel(f"simulated {name}")
-        ax.set_ylabel(f"response surface {name}")
+        ax.set_xlabel(f"simulated {lab}")
+        ax.set_ylabel(f"response surface {lab}")
+        ax.ticklabel_format(useOffset=False)
         fig.tight_layout()
-        files.append(_save(fig, Path(out_dir) / f"response_surface_{_safe(name)}.png", plt))
+        files.append(_save(fig, Path(out_dir) / f"response_surface_{_safe(name)}.png"))
     return files
 
 
@@ -140,17 +146,16 @@ def _physical(u, name, meta):
 
 
 def som_plot(result: dict, path, title: str = "") -> Path:
-    plt = _mpl()
     names = list(result["parameters"]) + list(result["responses"])
     n = len(names) + 1
     ncol = min(4, n)
     nrow = int(math.ceil(n / ncol))
-    fig, axes = plt.subplots(nrow, ncol, figsize=(3.3 * ncol, 2.9 * nrow), squeeze=False)
+    fig, axes = _subplots(nrow, ncol, figsize=(3.3 * ncol, 2.9 * nrow), squeeze=False)
     bm = np.array(list(result["bmus"].values()))
     for k, name in enumerate(names + ["U-matrix"]):
         ax = axes[k // ncol][k % ncol]
         plane = result["u_matrix"] if name == "U-matrix" else result["planes"][name]
-        im = ax.imshow(np.asarray(plane), cmap="gray_r" if name == "U-matrix" else "jet", origin="lower")
+        im = ax.imshow(np.asarray(plane), cmap="gray_r" if name == "U-matrix" else "viridis", origin="lower")
         fig.colorbar(im, ax=ax, fraction=0.046)
         if name == "U-matrix" and len(bm):
             ax.plot(bm[:, 1], bm[:, 0], "o", mfc="none", mec="tab:red", ms=5)
@@ -163,4 +168,4 @@ def som_plot(result: dict, path, title: str = "") -> Path:
     fig.suptitle((title + ": " if title else "") + f"SOM component planes ({result['shape'][0]} x "
                  f"{result['shape'][1]} units, {result['n_runs']} runs; [Koutsovasilis] A.2)", fontsize=9)
     fig.tight_layout()
-    return _save(fig, Path(path), plt)
+    return _save(fig, Path(path))
