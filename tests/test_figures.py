@@ -69,7 +69,7 @@ def test_units_conversions_and_labels():
 def test_waterfall_axes_order_lines_and_1x_ridge(run):
     fig = run.waterfall()
     ax3, top = fig.axes[0], fig.axes[1]
-    assert ax3.name == "3d" and len(ax3.lines) >= 20            # one spectrum line per speed slice
+    assert ax3.name == "3d" and len(ax3.collections[0].get_paths()) >= 20      # one spectrum per speed slice
     assert ax3.get_xlabel() == "frequency [Hz]" and ax3.get_ylabel() == "shaft speed [rpm]"
     assert ax3.get_zlabel() == "y [\u00b5m]"
     assert _labels(top) == ("frequency [Hz]", "shaft speed [rpm]")

@@ -180,8 +180,16 @@ def waterfall(run, signal=None, *, channel=None, speed_unit=U.DEFAULT_SPEED_UNIT
     fig = new_figure(13.5, 5.6)
     ax3 = fig.add_subplot(1, 2, 1, projection="3d")
     rows = np.linspace(0, len(sp) - 1, min(n_lines, len(sp))).round().astype(int)
-    for k in rows[::-1]:                 # back to front: a front line is drawn over the ones behind
-        ax3.plot(fs, np.full(fs.size, sp[k]), a[k], lw=0.6, color="tab:blue")
+    from matplotlib.collections import PolyCollection
+    from matplotlib.ticker import MaxNLocator
+
+    # one spectrum per slice, drawn as a white-filled outline: the slices in front hide what lies
+    # behind them (the collection sorts its polygons by depth)
+    polys = [np.column_stack([np.r_[fs[0], fs, fs[-1]], np.r_[0.0, a[k], 0.0]]) for k in rows]
+    ax3.add_collection3d(PolyCollection(polys, facecolors="white", edgecolors="tab:blue", linewidths=0.6),
+                         zs=sp[rows], zdir="y")
+    ax3.xaxis.set_major_locator(MaxNLocator(5))
+    ax3.yaxis.set_major_locator(MaxNLocator(5))
     for nm, f_line in lines.items():
         style, color = _order_style(nm)
         ok = np.abs(f_line) <= fmax
@@ -213,8 +221,8 @@ def waterfall(run, signal=None, *, channel=None, speed_unit=U.DEFAULT_SPEED_UNIT
         for kind in [k for k in KIND_STYLE if k in {q[0] for q in tracks}]:
             pts = np.array([(f, w) for k, w, f in tracks if k == kind])
             color, marker = KIND_STYLE[kind]
-            ax.plot(pts[:, 0], U.speed_from_hz(pts[:, 1], speed_unit), marker, ms=4.5, mfc=color, mec="k", mew=0.4,
-                    ls="none", label=f"classified {kind}")
+            ax.plot(pts[:, 0], U.speed_from_hz(pts[:, 1], speed_unit), marker, ms=4.0, mfc="none", mec=color,
+                    mew=0.9, ls="none", label=f"classified {kind}")     # open: the ridge stays visible
     ax.set_xlim(fmin, fmax)
     ax.set_ylim(float(sp.min()), float(sp.max()))
     ax.set_xlabel(U.FREQUENCY_LABEL + ("  (negative: backward whirl)" if two_sided else ""))
@@ -483,7 +491,7 @@ def ring_speed_ratio(run, *, speed_unit=U.DEFAULT_SPEED_UNIT, result=None) -> Fi
     return fig
 
 
-def omega_eff(run, *, speed_unit=U.DEFAULT_SPEED_UNIT, result=None, clip=1.6) -> Figure | None:
+def omega_eff(run, *, speed_unit=U.DEFAULT_SPEED_UNIT, result=None, clip=2.5) -> Figure | None:
     """Per bearing, the films' effective hydrodynamic angular velocities ([Schweizer] eq. A.9)
     divided by the shaft angular velocity: omega_J + omega_R - 2 d(delta)/dt (inner) and
     omega_R - 2 d(delta)/dt (outer).  A film whirls where it crosses zero; a ratio keeps one unit

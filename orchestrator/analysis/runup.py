@@ -15,6 +15,7 @@ import numpy as np
 from orchestrator.analysis.classification import Classified, build_ranges, classify_windows, finite_or_none, sync_track
 from orchestrator.analysis.options import SUB_KINDS, options_from
 from orchestrator.analysis.run_data import RunData, _param, load_run
+from orchestrator.analysis.units import format_speed
 from orchestrator.cosim.results import results_path
 
 FORMAT = "frb-cosim analysis 1"
@@ -110,7 +111,7 @@ def run_analysis(results_dir, **options):
         if n_ok < len(w.starts):
             notes.append(f"{len(w.starts) - n_ok} of {len(w.starts)} windows ({w.T * 1e3:.3g} ms) hold fewer "
                          f"than {opt.min_revolutions:g} shaft revolutions (below "
-                         f"{opt.min_revolutions / w.T:.0f} Hz) and were not searched for "
+                         f"{format_speed(opt.min_revolutions / w.T)}) and were not searched for "
                          "sub-synchronous whirl")
     md = run.info.get("metadata", {}) or {}
     sp = run.speed_hz
@@ -160,8 +161,6 @@ def format_table(result: dict) -> str:
 def whirl_summary(result: dict, speed_unit: str = "rpm") -> str:
     """One line for a run's summary: whether the classification found sub-synchronous whirl, and
     which kinds over which shaft speeds (speed in ``speed_unit``, docs/plots.md)."""
-    from orchestrator.analysis.units import format_speed
-
     subs = [r for r in result.get("ranges", []) if r["kind"] != "synchronous"]
     if not subs:
         return "none: synchronous (1x) response only over " + \

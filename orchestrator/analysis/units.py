@@ -79,7 +79,7 @@ def format_speed(f_hz: float, unit: str = DEFAULT_SPEED_UNIT) -> str:
 #: the end of a response's base name (orchestrator.analysis.runup.responses) -> (display factor, unit)
 _RESPONSE_SUFFIX = (("_m", UM_PER_M, DISPLACEMENT_UNIT), ("_s", 1.0, "s"), ("_W", 1.0, "W"))
 _RESPONSE_WORDS = {"h_min_m": "minimum film thickness", "eps_max": "maximum eccentricity ratio",
-                   "ring_speed_ratio": "ring speed ratio (last 10 % of the run)",
+                   "ring_speed_ratio": "ring speed ratio, last 10 % of the run",
                    "power_loss_max_W": "maximum friction power", "power_loss_mean_W": "mean friction power",
                    "amplitude_m": "amplitude", "duration_s": "duration", "onset_speed_hz": "onset speed",
                    "end_speed_hz": "end speed"}

@@ -1,10 +1,11 @@
 """The progress bar of a run: a tqdm bar of the simulated time on stderr (none without tqdm).
 
-It says what the run is doing before the stepping starts ("initializing FMUs": the FMUs' setup and,
-on a cold cache, numba compiling their kernels) and estimates the remaining time from the stepping
-alone: :meth:`ProgressBar.start` restarts tqdm's clock when the first macro step begins, so the
-setup time does not enter the rate (it made the first estimates hundreds of hours).  Building the
-FMUs happens before the bar exists; ``frb-cosim run`` says "building FMUs" then.
+It says what the run is doing before the stepping proper ("initializing FMUs": their setup;
+"first macro step": where, on a cold cache, numba compiles the FMUs' step kernels, tens of
+seconds) and estimates the remaining time from the stepping alone: tqdm's clock and its rate
+start again once the first recorded step is done, so neither the setup nor the compile enters
+the rate (they made the first estimates hundreds of hours).  Building the FMUs happens before
+the bar exists; ``frb-cosim run`` says "building FMUs" then.
 """
 from __future__ import annotations
 
@@ -12,18 +13,20 @@ import sys
 from time import perf_counter as _pc
 
 SETUP_DESC = "initializing FMUs"
+FIRST_DESC = "first macro step"
 STEP_DESC = "simulated time"
 
 
 class ProgressBar:
     """Redrawn at most every 0.25 s; ``update(t)``/``set(t)`` take the simulated time [s]."""
 
-    __slots__ = ("bar", "t0", "shown", "last")
+    __slots__ = ("bar", "t0", "shown", "last", "stepping")
 
     def __init__(self, enabled: bool, t0: float, t_end: float):
         self.bar = None
         self.t0 = self.shown = t0
         self.last = _pc()
+        self.stepping = False
         if not enabled:
             return
         try:
@@ -37,16 +40,25 @@ class ProgressBar:
             self.bar = None
 
     def start(self):
-        """The stepping begins: the elapsed time and the rate count from here."""
+        """The macro steps begin (the first one may compile the kernels)."""
         self.last = _pc()
         if self.bar is not None:
-            self.bar.set_description_str(STEP_DESC, refresh=False)
-            self.bar.reset(total=self.bar.total)
-            self.bar.n = self.shown - self.t0
-            self.bar.refresh()
+            self.bar.set_description_str(FIRST_DESC, refresh=True)
+
+    def _restart(self, t: float):
+        """The first recorded step is done: elapsed time and rate count from here, from ``t`` on."""
+        self.stepping = True
+        self.bar.set_description_str(STEP_DESC, refresh=False)
+        self.bar.reset(total=self.bar.total)
+        self.bar.initial = self.bar.n = t - self.t0
+        self.shown, self.last = t, _pc()
+        self.bar.refresh()
 
     def update(self, t: float):
         if self.bar is None:
+            return
+        if not self.stepping:
+            self._restart(t)
             return
         now = _pc()
         if now - self.last > 0.25:
