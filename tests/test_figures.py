@@ -6,6 +6,7 @@ the report in engineering units without absolute paths; the plotting modules lea
 process's matplotlib backend alone; the example notebook runs."""
 from __future__ import annotations
 
+import io
 import json
 import math
 import os
@@ -68,6 +69,7 @@ def test_units_conversions_and_labels():
 
 def test_waterfall_axes_order_lines_and_1x_ridge(run):
     fig = run.waterfall()
+    fig.savefig(io.BytesIO(), format="png")           # the 3-D axes project their polygons when drawn
     ax3, top = fig.axes[0], fig.axes[1]
     assert ax3.name == "3d" and len(ax3.collections[0].get_paths()) >= 20      # one spectrum per speed slice
     assert ax3.get_xlabel() == "frequency [Hz]" and ax3.get_ylabel() == "shaft speed [rpm]"
@@ -82,7 +84,7 @@ def test_waterfall_axes_order_lines_and_1x_ridge(run):
     # the 1x ridge of the top view: each row's maximum at the row's shaft speed / 60
     mesh = top.collections[0]
     db = np.asarray(mesh.get_array())                          # (speed rows, frequency columns) [dB]
-    edges = mesh.get_coordinates()                             # cell corners (rows + 1, columns + 1, 2)
+    edges = np.asarray(mesh.get_coordinates())                 # cell corners (rows + 1, columns + 1, 2)
     f_cols = 0.5 * (edges[0, 1:, 0] + edges[0, :-1, 0])
     sp_rows = 0.5 * (edges[1:, 0, 1] + edges[:-1, 0, 1]) / 60.0
     assert db.shape == (sp_rows.size, f_cols.size)
@@ -270,3 +272,20 @@ def test_example_notebook_runs(synthetic, tmp_path):
     assert any("whirl: yes: Sub2" in o.get("text", "") for o in outputs)
     assert (tmp_path / "campbell_api_tour.png").is_file()
     json.dumps(nb)                                     # the executed notebook is plain data
+
+
+@pytest.mark.slow
+def test_report_command_end_to_end_in_hz(synthetic, tmp_path, capsys):
+    """``frb-cosim report --speed-unit hz``: the page and its figures in Hz, no absolute path of the
+    results anywhere in the page, the responses in engineering units."""
+    from orchestrator.cli.main import main
+
+    page = tmp_path / "report.html"
+    assert main(["report", str(synthetic), "--out", str(page), "--speed-unit", "hz"]) == 0
+    text = page.read_text()
+    assert str(synthetic.resolve()) not in text and str(synthetic) not in text
+    assert "onset [Hz]" in text and "minimum film thickness" in text and "\u00b5m" in text
+    for stem in ("waterfall_rotor.left_bearing.y", "bode", "amplitudes", "orbits", "eccentricities",
+                 "ring_speed_ratios", "omega_eff", "force_spectra", "campbell"):
+        assert f"alt='{stem}'" in text, stem
+    assert (synthetic / "analysis" / "bode.pdf").is_file()

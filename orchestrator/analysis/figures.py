@@ -103,6 +103,16 @@ def _shade(ax, result, x_of_time):
                    alpha=0.15, lw=0, label=lab)
 
 
+def _span(v):
+    """(low, high) of an axis over the values v; a band around a constant value (a run at constant
+    speed) instead of a singular range."""
+    lo, hi = float(np.min(v)), float(np.max(v))
+    if hi <= lo:
+        pad = max(0.05 * abs(hi), 1.0)
+        lo, hi = lo - pad, hi + pad
+    return lo, hi
+
+
 def _speed_axis(run, speed_unit):
     sp = U.speed_from_rad_s(run.omega, speed_unit)
     return sp, (lambda tt: float(np.interp(tt, run.t, sp)))
@@ -199,7 +209,8 @@ def waterfall(run, signal=None, *, channel=None, speed_unit=U.DEFAULT_SPEED_UNIT
     ax3.set_ylabel(U.speed_label(speed_unit))
     ax3.set_zlabel(f"{label} [{unit}]")
     ax3.set_xlim(fmin, fmax)
-    ax3.set_ylim(float(sp.min()), float(sp.max()))
+    ylim = _span(sp)
+    ax3.set_ylim(*ylim)
     ax3.set_zlim(0, float(a.max()) * 1.05 if a.max() > 0 else 1.0)
     ax3.view_init(elev=32, azim=-62)
     ax3.set_title("cascade")
@@ -224,7 +235,7 @@ def waterfall(run, signal=None, *, channel=None, speed_unit=U.DEFAULT_SPEED_UNIT
             ax.plot(pts[:, 0], U.speed_from_hz(pts[:, 1], speed_unit), marker, ms=4.0, mfc="none", mec=color,
                     mew=0.9, ls="none", label=f"classified {kind}")     # open: the ridge stays visible
     ax.set_xlim(fmin, fmax)
-    ax.set_ylim(float(sp.min()), float(sp.max()))
+    ax.set_ylim(*ylim)
     ax.set_xlabel(U.FREQUENCY_LABEL + ("  (negative: backward whirl)" if two_sided else ""))
     ax.set_ylabel(U.speed_label(speed_unit))
     ax.set_title("top view")
@@ -315,7 +326,7 @@ def bode(run, channels=None, *, speed_unit=U.DEFAULT_SPEED_UNIT, window_s=None, 
     ax_a.set_ylim(bottom=0)
     ax_a.grid(True, lw=0.3)
     _legend(ax_a, loc="upper left")
-    ax_p.set_ylabel("1x phase lag [deg]")
+    ax_p.set_ylabel(U.PHASE_LAG_LABEL)
     ax_p.set_ylim(0, 360)
     ax_p.set_yticks(range(0, 361, 90))
     ax_p.grid(True, lw=0.3)
@@ -407,9 +418,15 @@ def orbits(run, speeds_hz=None, *, times=None, speed_unit=U.DEFAULT_SPEED_UNIT, 
     if not times:
         return None
     nb, nt = len(run.bearings), len(times)
-    fig = new_figure(2.3 * nt + 0.6, 2.5 * nb + 0.6)
+    # a fixed grid, not the constrained layout: its tick-box passes over many small axes cost
+    # seconds, and the short titles and labels fit the margins below
+    fig = Figure(figsize=(2.3 * nt + 0.8, 2.5 * nb + 0.7))
+    fig.subplots_adjust(left=0.7 / (2.3 * nt + 0.8), right=0.99, bottom=0.45 / (2.5 * nb + 0.7),
+                        top=1 - 0.5 / (2.5 * nb + 0.7), wspace=0.25, hspace=0.35)
     axes = fig.subplots(nb, nt, squeeze=False, sharex="row", sharey="row")
     th = np.linspace(0, 2 * np.pi, 200)
+    from matplotlib.ticker import MaxNLocator
+
     for i, b in enumerate(run.bearings):
         c = (b.c_inner or 0.0) + (0.0 if b.fixed else (b.c_outer or 0.0))
         wins = []
@@ -431,6 +448,8 @@ def orbits(run, speeds_hz=None, *, times=None, speed_unit=U.DEFAULT_SPEED_UNIT, 
             ax.set_xlim(-lim, lim)
             ax.set_ylim(-lim, lim)
             ax.set_aspect("equal", "box")
+            ax.xaxis.set_major_locator(MaxNLocator(4, symmetric=True))
+            ax.yaxis.set_major_locator(MaxNLocator(4, symmetric=True))
             ax.tick_params(labelsize=6)
             ax.grid(True, lw=0.3)
             ax.set_title(f"{U.format_speed(f, speed_unit)}", fontsize=8)
@@ -555,7 +574,7 @@ def force_spectra(run, *, speed_unit=U.DEFAULT_SPEED_UNIT, window_s=None) -> Fig
         for m, st in ((1, "--"), (2, "-."), (0.5, ":")):
             ax.plot(m * sp_hz, sp, st, color="c", lw=0.8, label=f"{m:g}x")
         ax.set_xlim(0, float(fs[-1]))
-        ax.set_ylim(float(sp.min()), float(sp.max()))
+        ax.set_ylim(*_span(sp))
         ax.set_xlabel(U.FREQUENCY_LABEL)
         ax.set_ylabel(U.speed_label(speed_unit))
         ax.set_title(key)

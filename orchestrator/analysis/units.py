@@ -18,9 +18,8 @@ DEFAULT_SPEED_UNIT = "rpm"
 UM_PER_M = 1.0e6
 DISPLACEMENT_UNIT = "\u00b5m"
 FREQUENCY_LABEL = "frequency [Hz]"
-TIME_LABEL = "time [s]"
 FORCE_UNIT = "N"
-PHASE_LABEL = "phase [deg]"
+PHASE_LAG_LABEL = "1x phase lag [deg]"
 RATIO_UNIT = "-"
 
 _SPEED_PER_RAD_S = {"rpm": 60.0 / (2.0 * math.pi), "hz": 1.0 / (2.0 * math.pi)}

@@ -34,6 +34,8 @@ def _save(fig, path: Path) -> Path:
 def _display(name: str):
     """(factor, axis label) of a response in engineering units (docs/plots.md: lengths in um)."""
     readable, factor, unit = response_display(name, 1.0)
+    if readable == name:                     # not one of the analysis' responses: its unit is unknown
+        return 1.0, name
     return (factor if factor is not None else 1.0), f"{name} [{unit}]"
 
 
