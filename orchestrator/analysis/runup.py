@@ -15,6 +15,7 @@ import numpy as np
 from orchestrator.analysis.classification import Classified, build_ranges, classify_windows, finite_or_none, sync_track
 from orchestrator.analysis.options import SUB_KINDS, options_from
 from orchestrator.analysis.run_data import RunData, _param, load_run
+from orchestrator.analysis.units import format_speed
 from orchestrator.cosim.results import results_path
 
 FORMAT = "frb-cosim analysis 1"
@@ -110,7 +111,7 @@ def run_analysis(results_dir, **options):
         if n_ok < len(w.starts):
             notes.append(f"{len(w.starts) - n_ok} of {len(w.starts)} windows ({w.T * 1e3:.3g} ms) hold fewer "
                          f"than {opt.min_revolutions:g} shaft revolutions (below "
-                         f"{opt.min_revolutions / w.T:.0f} Hz) and were not searched for "
+                         f"{format_speed(opt.min_revolutions / w.T)}) and were not searched for "
                          "sub-synchronous whirl")
     md = run.info.get("metadata", {}) or {}
     sp = run.speed_hz
@@ -157,16 +158,15 @@ def format_table(result: dict) -> str:
     return "\n".join(lines)
 
 
-def whirl_summary(result: dict) -> str:
-    """One line for a run summary: which sub-synchronous (whirl) ranges the classification
-    found, with their speed range [rpm], frequency ratio and bearing; or that there were none."""
-    sub = [r for r in result["ranges"] if r["kind"] != "synchronous"]
-    lo, hi = (60.0 * v for v in result["speed_range_hz"])
-    if not sub:
-        return f"none: synchronous response only, {lo:,.0f} .. {hi:,.0f} rpm"
-    parts = []
-    for r in sub:
-        parts.append(f"{r['kind']} {r['frequency_ratio']:.3f}x from {60 * r['onset_speed_hz']:,.0f} to "
-                     f"{60 * r['end_speed_hz']:,.0f} rpm ({r['bearing']}, {1e6 * r['amplitude_m']:.2g} um)")
-    return "; ".join(parts)
-
+def whirl_summary(result: dict, speed_unit: str = "rpm") -> str:
+    """One line for a run's summary: whether the classification found sub-synchronous whirl, and
+    which kinds over which shaft speeds (speed in ``speed_unit``, docs/plots.md)."""
+    subs = [r for r in result.get("ranges", []) if r["kind"] != "synchronous"]
+    if not subs:
+        return "none: synchronous (1x) response only over " + \
+            f"{format_speed(result['speed_range_hz'][0], speed_unit)} ... " \
+            f"{format_speed(result['speed_range_hz'][1], speed_unit)}"
+    parts = [f"{r['kind']} {format_speed(r['onset_speed_hz'], speed_unit)} ... "
+             f"{format_speed(r['end_speed_hz'], speed_unit)} ({r['frequency_ratio']:.2f} x, "
+             f"{1e6 * r['amplitude_m']:.2g} um, {r['bearing']})" for r in subs]
+    return "yes: " + "; ".join(parts)
