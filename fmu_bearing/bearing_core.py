@@ -45,6 +45,7 @@ _SOURCE = {
     "journal.Fx_drift": rs.OFF_DRIFT, "journal.Fy_drift": rs.OFF_DRIFT + 1,
     "inner.contact": _I + R_CONTACT, "outer.contact": _O + R_CONTACT,
 }
+_RING_X, _RING_Y = _OUT_INDEX["ring.x"], _OUT_INDEX["ring.y"]
 GATHER = np.array([_SOURCE[n] for n in OUTPUT_NAMES], dtype=np.int64)
 
 #: The arrays the ring kernels (ring.kernels) take for one bearing: film ``model`` (MODEL_*),
@@ -131,6 +132,9 @@ class FloatingRingBearingCore:
                                 + len(OUTPUT_NAMES))
         self._viscous = p["viscosity_model"] != "constant"
         self._set_viscosity(None)
+        # journal inputs beyond input_eps_limit of the inner film are an error (a diverging host);
+        # with coupling_point = shaft the journal is inside and ShaftCoupledBearing checks it
+        self._eps_limit_m = p["input_eps_limit"] * p["inner.C"] if p["coupling_point"] == "journal" else math.inf
 
     @property
     def kernel_arrays(self) -> KernelArrays:
@@ -197,7 +201,12 @@ class FloatingRingBearingCore:
 
     def step_packed(self, t: float, h: float, journal: np.ndarray, housing: np.ndarray) -> int:
         """Fast path of :meth:`step` for checked float arrays (journal 5, housing 4).  A failed
-        step keeps nothing (the kernel restores its state, ring.kernels.advance_kernel)."""
+        step keeps nothing (the kernel restores its state, ring.kernels.advance_kernel).
+        A journal beyond ``input_eps_limit`` of the inner film (relative to the ring) is refused
+        before the step, naming the input."""
+        out = self._outputs
+        if math.hypot(journal[0] - out[_RING_X], journal[1] - out[_RING_Y]) > self._eps_limit_m:
+            self._journal_out_of_clearance(journal)
         status = advance_kernel(self.model, self.params, self._coef_i, self._coef_o,
                                 self.inputs, journal, housing, h, self.y, self.active,
                                 self.jac, self.ws, self._scratch, self._iscratch,
@@ -207,6 +216,16 @@ class FloatingRingBearingCore:
                                f"{STATUS_TEXT.get(status, status)}; the state is kept at t={self.time}")
         self.time = float(t + h)
         return status
+
+    def _journal_out_of_clearance(self, journal):
+        out, c = self._outputs, self.p["inner.C"]
+        eps = math.hypot(journal[0] - out[_RING_X], journal[1] - out[_RING_Y]) / c
+        raise BearingError(
+            f"input journal.x, journal.y = ({journal[0]:.6g}, {journal[1]:.6g}) m puts the journal at "
+            f"eccentricity ratio {eps:.3g} of the inner film (ring at ({out[_RING_X]:.6g}, {out[_RING_Y]:.6g}) m, "
+            f"inner.C = {c:.6g} m), beyond input_eps_limit = {self.p['input_eps_limit']}: the host's rotor "
+            f"diverges or does not receive journal.Fx/Fy; with a zero-order-hold master and a rotor of its own "
+            f"see coupling_point = 'shaft' (docs/third_party_hosts.md)")
 
     def derivatives(self, y: np.ndarray, journal, housing=(0, 0, 0, 0, 0, 0)):
         """For a monolithic integrator: d(y)/dt of the ring/mount states ``y`` (N_STATE) and

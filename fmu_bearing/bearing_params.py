@@ -82,6 +82,27 @@ PARAMETERS = (
          "linear force model missed over the last macro step, F(t) - (F + drift + dF/du du) of the "
          "step before (a predictor of the force's nonlinear change; Gauss-Seidel coupling error "
          "2-4 times smaller)"),
+    Spec("input_eps_limit", "Real", "1", 1.5,
+         "a journal input (or, with coupling_point = shaft, the journal inside) beyond this eccentricity "
+         "ratio of the inner film is an error naming the input: a diverging host"),
+    Spec("coupling_point", "String", None, "journal",
+         "what the host connects: 'journal' (journal.x.. in, journal.Fx/Fy out: the film alone) or 'shaft' "
+         "(the journal's mass and the shaft stub up to a point P of the host's shaft are inside the bearing: "
+         "shaft.x.. in, shaft.Fx/Fy out; for ordinary zero-order-hold masters, docs/third_party_hosts.md)"),
+    Spec("shaft.journal_m", "Real", "kg", 1.0e-3, "coupling_point = shaft: mass of the journal inside the bearing"),
+    Spec("shaft.k", "Real", "N/m", 1.5e6,
+         "coupling_point = shaft: lateral stiffness of the shaft stub between the host's point P and the journal"),
+    Spec("shaft.d", "Real", "N.s/m", 0.0, "coupling_point = shaft: damping of the shaft stub"),
+    Spec("shaft.substep", "Real", "s", 1.0e-5,
+         "coupling_point = shaft: longest internal journal-film coupling step (the macro step is cut into equal ones)"),
+    Spec("shaft.host_mass", "Real", "kg", 0.0,
+         "coupling_point = shaft: the host's mass at its point P carried by this bearing (its share, e.g. half "
+         "the disc of a symmetric Laval rotor); with it the bearing removes from the position of P the bias "
+         "H^2 / (12 m) (F(t) - F(0)) that the host's zero-order hold of shaft.Fx/Fy leaves; 0: off"),
+    Spec("shaft.force_over", "String", None, "next_step",
+         "coupling_point = shaft: 'next_step': shaft.Fx/Fy are the predicted mean over the host's next step "
+         "(Jacobi masters; Gauss-Seidel masters stepping the rotor first); 'this_step': the mean over the step "
+         "just taken (Gauss-Seidel masters stepping the bearing first)"),
 )
 
 INPUTS = (
@@ -95,6 +116,10 @@ INPUTS = (
     Spec("housing.vx", "Real", "m/s", 0.0, "housing velocity x"),
     Spec("housing.vy", "Real", "m/s", 0.0, "housing velocity y"),
     Spec("oil.T", "Real", "K", 373.15, "oil temperature (viscosity_model = vogel)", "degC"),
+    Spec("shaft.x", "Real", "m", 0.0, "coupling_point = shaft: displacement x of the host's shaft point P", "um"),
+    Spec("shaft.y", "Real", "m", 0.0, "coupling_point = shaft: displacement y of the host's shaft point P", "um"),
+    Spec("shaft.vx", "Real", "m/s", 0.0, "coupling_point = shaft: velocity x of the host's shaft point P"),
+    Spec("shaft.vy", "Real", "m/s", 0.0, "coupling_point = shaft: velocity y of the host's shaft point P"),
 )
 
 OUTPUTS = (
@@ -137,11 +162,24 @@ OUTPUTS = (
     Spec("outer.contact", "Boolean", None, False, "outer film in contact (eps > contact.eps)"),
 )
 
+#: Outputs of the shaft coupling (coupling_point = shaft; 0 with coupling_point = journal), after OUTPUTS
+SHAFT_OUTPUTS = (
+    Spec("shaft.Fx", "Real", "N", 0.0, "coupling_point = shaft: force of the bearing (the shaft stub) on the "
+         "host's point P, x (see shaft.force_over)"),
+    Spec("shaft.Fy", "Real", "N", 0.0, "coupling_point = shaft: force on the host's point P, y"),
+    Spec("shaft.journal_x", "Real", "m", 0.0, "coupling_point = shaft: journal centre displacement x", "um"),
+    Spec("shaft.journal_y", "Real", "m", 0.0, "coupling_point = shaft: journal centre displacement y", "um"),
+    Spec("shaft.journal_vx", "Real", "m/s", 0.0, "coupling_point = shaft: journal centre velocity x"),
+    Spec("shaft.journal_vy", "Real", "m/s", 0.0, "coupling_point = shaft: journal centre velocity y"),
+)
+
 PARAMETER_DEFAULTS = {s.name: s.default for s in PARAMETERS}
 FILM_MODELS = ("finite", "short")
 VISCOSITY_MODELS = ("constant", "vogel")
 INPUTS_AT = ("step_start", "step_end")
 LINEARIZATIONS = ("step", "ring_held")
+COUPLING_POINTS = ("journal", "shaft")
+FORCE_OVER = ("next_step", "this_step")
 
 
 def effective_linearization(params: dict) -> str:
@@ -203,6 +241,20 @@ def validate_parameters(values: dict, b_over_d_range: tuple[float, float] | None
         raise ValueError(f"parameter inputs_at must be one of {INPUTS_AT}, got {p['inputs_at']!r}")
     if p["linearization"] not in LINEARIZATIONS:
         raise ValueError(f"parameter linearization must be one of {LINEARIZATIONS}, got {p['linearization']!r}")
+    if p["coupling_point"] not in COUPLING_POINTS:
+        raise ValueError(f"parameter coupling_point must be one of {COUPLING_POINTS}, got {p['coupling_point']!r}")
+    if p["shaft.force_over"] not in FORCE_OVER:
+        raise ValueError(f"parameter shaft.force_over must be one of {FORCE_OVER}, got {p['shaft.force_over']!r}")
+    if not p["input_eps_limit"] > 1.0:
+        raise ValueError(f"parameter input_eps_limit must be > 1 (an eccentricity ratio beyond the clearance), "
+                         f"got {p['input_eps_limit']}")
+    if p["coupling_point"] == "shaft":
+        for name in ("shaft.journal_m", "shaft.k", "shaft.substep"):
+            if p[name] <= 0.0:
+                raise ValueError(f"parameter {name} must be > 0 with coupling_point = shaft, got {p[name]}")
+        for name in ("shaft.d", "shaft.host_mass"):
+            if p[name] < 0.0:
+                raise ValueError(f"parameter {name} must be >= 0, got {p[name]}")
     if not 0.0 < p["contact.eps"] < (0.99 if p["film_model"] == "finite" else 0.999):
         raise ValueError(f"parameter contact.eps must be in (0, 0.99) for the finite film "
                          f"(table limit), got {p['contact.eps']}")

@@ -5,7 +5,7 @@ base (``FmuSlaveBase``) to make the FMU's class; it imports only this package (r
 that it runs vendored inside the FMU under another package name. Errors are raised as
 ``self.FmuError`` (reported to the host as fmi2Error with the message).
 """
-from . import bearing_core, bearing_params, fmu_interface
+from . import bearing_core, bearing_params, fmu_interface, shaft_coupling
 
 
 class FloatingRingBearingSlave:
@@ -32,6 +32,15 @@ class FloatingRingBearingSlave:
         self._out0 = names.index(self._params_mod.OUTPUTS[0].name)
         self._out1 = self._out0 + len(self._params_mod.OUTPUTS)
         self._contact = (names.index("inner.contact"), names.index("outer.contact"))
+        self._s_in0 = names.index("shaft.x")
+        self._s_out0 = names.index(self._params_mod.SHAFT_OUTPUTS[0].name)
+        n_s = len(self._params_mod.SHAFT_OUTPUTS)
+        if names[self._s_in0:self._s_in0 + 4] != ["shaft.x", "shaft.y", "shaft.vx", "shaft.vy"] or \
+                tuple(names[self._s_out0:self._s_out0 + n_s]) != shaft_coupling.SHAFT_OUTPUT_NAMES:
+            raise self.FmuError("the shaft inputs and outputs must be declared contiguously, in core order")
+        self._s_in = slice(self._s_in0, self._s_in0 + 4)
+        self._s_out = slice(self._s_out0, self._s_out0 + n_s)
+        self.shaft = None
         return decl
 
     def _build_core(self, key):
@@ -39,13 +48,19 @@ class FloatingRingBearingSlave:
 
         params = dict(zip(self._p_names, key))
         try:
-            self.core = self._core_mod.FloatingRingBearingCore(params)
+            if params["coupling_point"] == "shaft":
+                self.shaft = shaft_coupling.ShaftCoupledBearing(params)
+                self.core = self.shaft.core
+            else:
+                self.shaft = None
+                self.core = self._core_mod.FloatingRingBearingCore(params)
         except (ValueError, ArithmeticError) as exc:
             raise self.FmuError(str(exc)) from None
         self._core_key = key
         self._u = np.zeros(9)  # journal (x, y, vx, vy, omega) and housing (x, y, vx, vy) inputs
         self._j = self._u[0:5]
         self._h = self._u[5:9]
+        self._s = np.zeros(4)  # shaft point (x, y, vx, vy) input, coupling_point = shaft
         self._vogel = params["viscosity_model"] != "constant"
         self._step_packed = self.core.step_packed
         self._core_out = self.core._outputs
@@ -56,6 +71,9 @@ class FloatingRingBearingSlave:
 
     def _inputs_text(self):
         v = self.values
+        if self.shaft is not None:
+            return (f"shaft (x, y, vx, vy) = {v[self._s_in]}, journal.omega = {v[self._in0 + 4]}, "
+                    f"housing (x, y, vx, vy) = {v[self._in_h]}")
         return (f"journal (x, y, vx, vy, omega) = {v[self._in_j]}, "
                 f"housing (x, y, vx, vy) = {v[self._in_h]}")
 
@@ -71,6 +89,8 @@ class FloatingRingBearingSlave:
     def _write_outputs(self, previous_contact):
         vals = self.values
         vals[self._out] = self._core_out.tolist()
+        if self.shaft is not None:
+            vals[self._s_out] = self.shaft.out.tolist()
         ci, co = self._contact
         if vals[ci] or vals[co] or previous_contact[0] or previous_contact[1]:
             for k, vr in enumerate(self._contact):
@@ -91,9 +111,13 @@ class FloatingRingBearingSlave:
         self._u[:] = vals[self._in_u]
         if self._vogel:
             self._viscosity(self.core._set_viscosity)
+        t_oil = vals[self._t_oil] if self._vogel else None
         try:
-            self.core.reset(self.fmu_start_time, self._j, self._h,
-                            vals[self._t_oil] if self._vogel else None)
+            if self.shaft is not None:
+                self._s[:] = vals[self._s_in]
+                self.shaft.reset(self.fmu_start_time, self._s, self._j[4], self._h, t_oil)
+            else:
+                self.core.reset(self.fmu_start_time, self._j, self._h, t_oil)
         except (ValueError, ArithmeticError) as exc:
             raise self.FmuError(f"{exc} ({self._inputs_text()})") from None
         self._write_outputs((False, False))
@@ -106,7 +130,11 @@ class FloatingRingBearingSlave:
         ci, co = self._contact
         previous = (vals[ci], vals[co])
         try:
-            self._step_packed(current_time, step_size, self._j, self._h)
+            if self.shaft is not None:
+                self._s[:] = vals[self._s_in]
+                self.shaft.step_packed(current_time, step_size, self._s, self._j[4], self._h)
+            else:
+                self._step_packed(current_time, step_size, self._j, self._h)
         except (ValueError, ArithmeticError) as exc:
             raise self.FmuError(f"{exc} ({self._inputs_text()})") from None
         self._write_outputs(previous)
@@ -114,7 +142,8 @@ class FloatingRingBearingSlave:
     def fmu_get_hidden_state(self):
         if self.core is None:
             return {"key": None, "core": None}
-        return {"key": self._core_key, "core": self.core.get_state()}
+        return {"key": self._core_key,
+                "core": self.core.get_state() if self.shaft is None else self.shaft.get_state()}
 
     def fmu_set_hidden_state(self, state):
         key = state["key"]
@@ -123,4 +152,4 @@ class FloatingRingBearingSlave:
             return
         if self.core is None or self._core_key != key:
             self._build_core(key)
-        self.core.set_state(state["core"])
+        (self.core if self.shaft is None else self.shaft).set_state(state["core"])
