@@ -176,6 +176,31 @@ class ShaftCoupledBearing:
             path[0:2, 2] = 0.5 * (s[2:4] - sb[2:4]) / self.h_before
             path[2, 1] = (s[4] - sb[4]) / self.h_before
 
+
+    def step(self, t: float, h_step: float, shaft, omega: float, housing=(0, 0, 0, 0),
+             oil_temperature=None) -> None:
+        """Advance from t to t + h_step with the host's sample of P (``shaft`` = x, y, vx, vy)
+        and of the shaft speed, at the step start or end per ``inputs_at``. A failed step keeps
+        nothing: the state stays at t and BearingError names the cause."""
+        if not (math.isfinite(h_step) and h_step > 0.0):
+            raise BearingError(f"step size must be a positive finite number, got {h_step}")
+        s = _finite_vector("shaft input (shaft.x, shaft.y, shaft.vx, shaft.vy)", shaft, 4)
+        w = _finite_vector("journal.omega", [omega], 1)[0]
+        hs = _finite_vector("housing input (x, y, vx, vy)", housing, rs.N_HOUSING)
+        if self.core._viscous:
+            self.core._set_viscosity(oil_temperature)
+        self.step_packed(t, h_step, s, w, hs)
+
+    def step_packed(self, t: float, h_step: float, shaft: np.ndarray, omega: float,
+                    housing: np.ndarray) -> None:
+        """:meth:`step` for checked inputs (shaft 4, housing 4) and the viscosity already set."""
+        saved = self.get_state()
+        try:
+            self._advance(t, h_step, shaft, omega, housing)
+        except BearingError:
+            self.set_state(saved)
+            raise
+
     def _advance(self, t, h_step, s, w, hs):
         self.sample_before[:] = self.sample
         self.sample[0:4], self.sample[4] = s, w
