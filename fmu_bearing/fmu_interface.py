@@ -80,6 +80,20 @@ that the rotor treats the films implicitly. With <code>drift_residual = true</co
 and <code>inputs_at = "step_end"</code>) the drift also carries what this linear model missed over the last
 step, F(t) - (F + drift + dF/du du) of the step before: a predictor of the force's nonlinear change,
 zero on the first step and after a change of the step size.</p>
+<h3>A rotor of the host's own: coupling_point = "shaft"</h3>
+<p>A host that holds <code>journal.Fx/Fy</code> constant over its macro step (zero-order hold, every
+ordinary master) is unstable with the journal wiring at any practical step: film damping of 1e3 to 1e4
+N s/m on a journal of a gram. With <code>coupling_point = "shaft"</code> the journal's mass
+(<code>shaft.journal_m</code>) and the shaft stub from the journal to a point P of the host's rotor
+(<code>shaft.k</code>, <code>shaft.d</code>) are inside the bearing: the host gives P's motion
+<code>shaft.x, shaft.y, shaft.vx, shaft.vy</code> and the shaft speed <code>journal.omega</code>, and gets
+the stub's force on P, <code>shaft.Fx, shaft.Fy</code>; the journal inside is
+<code>shaft.journal_x .. shaft.journal_vy</code>. Jacobi masters: the defaults; Gauss-Seidel stepping the
+rotor first: <code>inputs_at = "step_end"</code>; stepping the bearing first:
+<code>shaft.force_over = "this_step"</code>. <code>shaft.host_mass</code> (the host's mass at P carried by
+this bearing) removes the bias the host's hold leaves in P's position.</p>
+<p>A journal input (or, here, the journal inside) beyond <code>input_eps_limit</code> times the inner
+clearance from the ring is refused at once, naming the inputs: a diverging host.</p>
 <h3>Contact</h3>
 <p>Above <code>contact.eps</code> (0.98) the film force is taken at that eccentricity and a penalty contact
 (stiffness <code>contact.k</code>, damping <code>contact.d</code>, Coulomb friction <code>contact.mu</code>)

@@ -114,8 +114,8 @@ RUNNER = textwrap.dedent(r"""
     idx = {i.name.decode(): i.index for i in ex.slave_infos()}
     ref = {c: {v.name.decode(): (v.reference, v.type) for v in ex.slave_variables(i)} for c, i in idx.items()}
     if spec["mode"] == "api":
-        setters = {0: ex.real_initial_value, 1: ex.integer_initial_value, 2: ex.boolean_initial_value,
-                   3: ex.string_initial_value}
+        setters = {0: ex.real_initial_value, 1: ex.integer_initial_value, 2: ex.string_initial_value,
+                   3: ex.boolean_initial_value}  # libcosimpy's CosimVariableType: REAL, INTEGER, STRING, BOOLEAN
         for c, params in spec["parameters"].items():
             for k, v in params.items():
                 r, t = ref[c][k]

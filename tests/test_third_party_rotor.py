@@ -50,7 +50,7 @@ BEARING = {"inner.D": 6.0e-3, "inner.B": 3.6e-3, "inner.C": 11.4e-6, "inner.eta"
            "ring.m": 2.047e-3, "ring.J": 3.237e-8, "gravity": 9.81,
            "coupling_point": "shaft", "shaft.journal_m": 0.000799, "shaft.k": 1.5e6}
 W_1500 = 2 * math.pi * 1500.0
-T_RUNUP, T_1500 = 0.05, 0.03
+T_RUNUP, T_1500 = 0.05, 0.05
 #: master -> (algorithm, order, bearing parameters it needs)
 MASTERS = {
     "jacobi": ("jacobi", ["rotor", "left", "right"], {}),
@@ -149,11 +149,19 @@ def test_plain_master_runup_matches_the_reference(bearing_fmu, rotor_fmu, refere
 
 
 def test_plain_jacobi_at_constant_1500_hz(bearing_fmu, rotor_fmu, reference_1500):
-    rows = _plain_run(bearing_fmu, rotor_fmu, 2e-5, T_1500, "jacobi",
-                      rotor_params={"omega0": W_1500, "alpha": 0.0})
-    e_disc, e_journal = _errors(rows, reference_1500)
-    print(f"1500 Hz, Jacobi, 20 us: disc {100 * e_disc:.4f} %, journal {100 * e_journal:.4f} %")
-    assert e_disc < 0.02 and e_journal < 0.02
+    """1500 Hz (a 1x orbit and the inner whirl near 730 Hz), H = 20 us: within 2 % with
+    shaft.host_mass (the host's mass at P per bearing: half the disc), which removes the
+    zero-order-hold bias of the host's position; without it the hold's own error shows."""
+    rotor = {"omega0": W_1500, "alpha": 0.0}
+    e = {}
+    for m in (0.05, 0.0):
+        rows = _plain_run(bearing_fmu, rotor_fmu, 2e-5, T_1500, "jacobi", rotor_params=rotor,
+                          bearing_extra={"shaft.host_mass": m})
+        e[m] = _errors(rows, reference_1500)
+        print(f"1500 Hz, Jacobi, 20 us, shaft.host_mass = {m}: disc {100 * e[m][0]:.3f} %, "
+              f"journal {100 * e[m][1]:.3f} %")
+    assert max(e[0.05]) < 0.02
+    assert e[0.0][0] > 1.5 * e[0.05][0] and max(e[0.0]) < 0.03  # measured 2.0 % and 0.9 %
     assert np.ptp(reference_1500["rotor.disk_centre.x"]) > 10e-6  # a 1x orbit of microns
 
 
@@ -179,8 +187,8 @@ LIBCOSIM_RUNNER = textwrap.dedent(r"""
             raise SystemExit(f"add_local_slave {name}: {get_last_error_message()}")
     idx = {i.name.decode(): i.index for i in ex.slave_infos()}
     ref = {c: {v.name.decode(): (v.reference, v.type) for v in ex.slave_variables(i)} for c, i in idx.items()}
-    setters = {0: ex.real_initial_value, 1: ex.integer_initial_value, 2: ex.boolean_initial_value,
-               3: ex.string_initial_value}
+    setters = {0: ex.real_initial_value, 1: ex.integer_initial_value, 2: ex.string_initial_value,
+               3: ex.boolean_initial_value}  # libcosimpy's CosimVariableType: REAL, INTEGER, STRING, BOOLEAN
     for c, params in spec["parameters"].items():
         for k, v in params.items():
             r, t = ref[c][k]
@@ -238,7 +246,9 @@ def test_libcosim_runup_matches_the_reference(bearing_fmu, rotor_fmu, reference_
 
 
 def test_fmpy_validate_independent_rotor(rotor_fmu):
-    assert fmpy.validate.validate_fmu(rotor_fmu) == []
+    from fmpy.validation import validate_fmu
+
+    assert validate_fmu(rotor_fmu) == []
 
 
 # ------------------------------------------------------------------ errors of a diverging host
