@@ -32,7 +32,7 @@ from fmu_helpers import CLEAN_PRELUDE, Inst, run_clean  # noqa: E402
 from fmu_bearing import fmu_interface  # noqa: E402
 from orchestrator.fmi.slave_support import as_variables  # noqa: E402
 from fmu_bearing.bearing_core import OUTPUT_NAMES, BearingError, FloatingRingBearingCore  # noqa: E402
-from fmu_bearing.bearing_params import OUTPUTS, PARAMETER_DEFAULTS as P0  # noqa: E402
+from fmu_bearing.bearing_params import OUTPUTS, PARAMETER_DEFAULTS as P0, SHAFT_OUTPUTS  # noqa: E402
 from orchestrator.fmi import build_registered  # noqa: E402
 
 H = 1e-5
@@ -42,6 +42,8 @@ INPUTS = ("journal.x", "journal.y", "journal.vx", "journal.vy", "journal.omega",
           "housing.x", "housing.y", "housing.vx", "housing.vy")
 REAL_OUT = [s.name for s in OUTPUTS if s.type == "Real"]
 REAL_IDX = [OUTPUT_NAMES.index(n) for n in REAL_OUT]
+#: every Real output of the FMU: the core's, then the shaft coupling's (0 with coupling_point = journal)
+ALL_REAL_OUT = REAL_OUT + [s.name for s in SHAFT_OUTPUTS]
 FLAGS = ("inner.contact", "outer.contact")
 FMI2_DISCARD, FMI2_ERROR = 2, 3
 
@@ -99,7 +101,9 @@ def drive(inst, inputs, n, record=True):
         inst.set_many(dict(zip(INPUTS, inputs(inst.k))))
         assert inst.step() == 0, inst.msgs[-3:]
         if record:
-            rows.append(np.concatenate((inst.out(), [inst.boolean(f) for f in FLAGS])))
+            out = inst.out()
+            assert np.all(out[len(REAL_OUT):] == 0.0)  # the shaft outputs, coupling_point = journal
+            rows.append(np.concatenate((out[:len(REAL_OUT)], [inst.boolean(f) for f in FLAGS])))
     return np.array(rows)
 
 
@@ -251,8 +255,8 @@ def test_runs_without_the_project_installed(clean_runs):
     runs, _ = clean_runs
     first = runs[0]
     assert first["blocked_loaded"] == []
-    assert first["outs"] == REAL_OUT
-    got = np.array(first["rows"])
+    assert first["outs"] == ALL_REAL_OUT
+    got = np.array(first["rows"])[:, :len(REAL_OUT)]
     assert got.shape == (N_CLEAN, len(REAL_OUT)) and np.all(np.isfinite(got))
     f = np.hypot(got[:, REAL_OUT.index("journal.Fx")], got[:, REAL_OUT.index("journal.Fy")])
     assert np.all(f > 0.1) and np.ptp(got[:, REAL_OUT.index("journal.Fy")]) > 1.0
