@@ -120,6 +120,8 @@ def main(argv=None):
     tag = "runup" if args.speed is None else f"{args.speed:g}Hz"
     ref = reference(work / f"ref_{tag}_{args.stop_time:g}", args.speed, args.stop_time)
     rotor_params = {} if args.speed is None else {"omega0": 2 * math.pi * args.speed, "alpha": 0.0}
+    # warm-up: the first instantiation compiles or loads the vendored kernels; not timed
+    plain(str(bearing_fmu), str(rotor_fmu), 1e-5, 2e-4, "jacobi", rotor_params, {})
     print(f"{'master':18s} {'H [us]':>7s} {'host_mass':>9s} {'disc %':>9s} {'journal %':>9s} {'wall s':>7s} "
           f"{'us/step':>8s}  (window {args.stop_time} s, {tag})")
     for master in args.masters.split(","):
