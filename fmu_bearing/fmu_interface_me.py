@@ -28,9 +28,16 @@ STATES = (
 )
 
 
+#: co-simulation only: the shaft coupling (the host's ODE carries the journal here)
+CS_ONLY = ("coupling_point",)
+CS_ONLY_PREFIX = "shaft."
+
+
 def variables() -> list:
-    """The declared variables (parameters, inputs, outputs), as in the co-simulation FMU."""
-    return fmu_interface.variables()
+    """The declared variables (parameters, inputs, outputs), as in the co-simulation FMU, without
+    the shaft coupling's (:data:`CS_ONLY`, ``shaft.*``)."""
+    return [v for v in fmu_interface.variables()
+            if v["name"] not in CS_ONLY and not v["name"].startswith(CS_ONLY_PREFIX)]
 
 
 MODEL_DESCRIPTION_HTML = """
@@ -56,7 +63,9 @@ the current instant (no direct feedthrough is hidden: the forces depend on the j
 <code>journal.dF..</code> are the film's derivatives with the ring held (<code>linearization = "ring_held"</code>
 behaviour) and <code>journal.Fx_drift/Fy_drift</code> are zero: they belong to the co-simulation interface and
 a Model Exchange host does not need them. <code>max_substep</code>, <code>inputs_at</code>,
-<code>linearization</code> and <code>drift_residual</code> are accepted and have no effect here.</p>
+<code>linearization</code>, <code>drift_residual</code> and <code>input_eps_limit</code> are accepted and have no
+effect here; the co-simulation FMU's shaft coupling (<code>coupling_point</code>, <code>shaft.*</code>) is not part
+of this variant.</p>
 <h3>Errors</h3>
 <p>PythonFMU3 0.3.4 cannot return fmi3Error from Python (a Python exception is reported as
 fmi3Fatal, and in fmi3GetContinuousStateDerivatives it crashes the host). A non-finite input or

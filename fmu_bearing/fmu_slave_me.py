@@ -7,7 +7,7 @@ physics here: the derivatives are the core's :meth:`~.FloatingRingBearingCore.de
 :meth:`~.FloatingRingBearingCore.evaluate_outputs`, both at the host's state and inputs.
 Errors are raised as ``self.FmuError`` (logged with status error by the base).
 """
-from . import bearing_core, bearing_params, fmu_interface_me
+from . import bearing_core, fmu_interface_me
 
 
 class FloatingRingBearingMESlave:
@@ -18,7 +18,7 @@ class FloatingRingBearingMESlave:
     def fmu_declare(self):
         self.core = None
         decl = fmu_interface_me.variables()
-        self._p_names = [s.name for s in bearing_params.PARAMETERS]
+        self._p_names = [v["name"] for v in decl if v["causality"] == "parameter"]
         return decl
 
     def fmu_states(self):

@@ -124,7 +124,12 @@ def test_fmpy_validate_reports_no_problems(me_fmu):
 def test_interface_is_the_cs_declaration_plus_the_states(md):
     assert md.fmiVersion == "3.0" and md.modelExchange is not None and md.coSimulation is None
     got = {v.name: v for v in md.modelVariables}
-    for v in as_variables(fmu_interface.variables()):
+    cs = as_variables(fmu_interface.variables())
+    cs_only = [v.name for v in cs if v.name == "coupling_point" or v.name.startswith("shaft.")]
+    assert cs_only and not set(cs_only) & set(got)  # the shaft coupling is co-simulation only
+    for v in cs:
+        if v.name in cs_only:
+            continue
         mv = got[v.name]
         assert (mv.causality, mv.variability) == (v.causality, v.variability), v.name
         assert mv.description == v.description
