@@ -616,16 +616,47 @@ def measured_tracks(classified, result=None):
     return out
 
 
+def _frb_campbell(run, top_hz, n_speeds, n_modes, speed_unit, classified, result):
+    """The run's system (its system file text, paths relative to its rotor file's folder) with the
+    floating ring bearings linearized at n_speeds speeds up to the run's top speed."""
+    from pathlib import Path
+
+    from orchestrator.cosim.system_file import load_system_text
+
+    from .campbell import system_campbell
+    from .campbell_plots import campbell_figure
+
+    _, rotor_path = rotor_definition(run)
+    system = load_system_text(run.info.get("system_file") or "", base_dir=Path(rotor_path).parent)
+    c = system_campbell(system, "frb", max_speed=2 * math.pi * top_hz, points=max(int(n_speeds), 2),
+                        n_modes=n_modes)
+    measured = []
+    tracks = measured_tracks(classified, result)
+    for kind in ("Sub1", "Sub2", "Sub3", "TotalInstability"):
+        pts = np.array([(w, fr) for k, w, fr in tracks if k == kind])
+        if pts.size:
+            measured.append((kind, 2 * math.pi * pts[:, 0], pts[:, 1]))
+    return campbell_figure(c, speed_unit=speed_unit, measured=measured, max_frequency_hz=1.1 * top_hz)
+
+
 def campbell(run, *, classified=None, result=None, speed_unit=U.DEFAULT_SPEED_UNIT, n_modes=8,
-             n_speeds=13) -> Figure | None:
-    """Campbell diagram of the run's rotor (fmu_rotor.campbell.campbell_data on the rotor file of the
-    run, with that file's linear bearing coefficients; forward modes filled, backward open) up to
-    the top speed of the run, 1x and 0.5x lines, and the measured sub-synchronous tracks by kind."""
+             n_speeds=13, bearings="frb") -> Figure | None:
+    """Campbell diagram up to the top speed of the run with the measured sub-synchronous tracks by
+    kind. ``bearings = "frb"`` (default): the run's system with its floating ring bearings
+    linearized at each speed (orchestrator.analysis.campbell.system_campbell, as ``frb-cosim
+    campbell SYSTEM_FILE``), critical speeds marked; if the run's system cannot be rebuilt, or
+    ``bearings = "linear"``: fmu_rotor.campbell.campbell_data on the rotor file of the run with
+    that file's linear bearing coefficients (forward modes filled, backward open), 1x and 0.5x."""
     from fmu_rotor.campbell import campbell_data
 
     top_hz = float(np.max(run.speed_hz))
     if top_hz <= 0:
         return None
+    if bearings == "frb":
+        try:
+            return _frb_campbell(run, top_hz, n_speeds, n_modes, speed_unit, classified, result)
+        except Exception:  # noqa: BLE001 - fall back to the rotor file's bearings, said in the title
+            pass
     fig = new_figure(7.5, 5.4)
     ax = fig.subplots()
     note = ""

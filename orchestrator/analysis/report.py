@@ -42,7 +42,8 @@ _FIGURES = (
                   "([Schweizer] eq. A.9)"),
     ("orbits", "Journal orbits relative to the housing at the middle of each range and at evenly spaced speeds"),
     ("force_spectra", "Bearing force spectra ([RotorNoise] Fig. 5)"),
-    ("campbell", "Campbell diagram of the rotor (rotor file's linear bearings) with the measured "
+    ("campbell", "Campbell diagram of the system with the floating ring bearings linearized at each speed "
+     "(the rotor file's linear bearings if the system cannot be rebuilt) with the measured "
                  "sub-synchronous tracks"),
 )
 
