@@ -54,6 +54,18 @@ def fmu_cache_env(tmp_path_factory):
         os.environ[CACHE_ENV] = old
 
 
+def built_bearing_fmu(tmp_path_factory) -> str:
+    """FloatingRingBearing.fmu built once per session (in the session temp dir); use it under the
+    :func:`fmu_cache_env` fixture."""
+    from orchestrator.fmi.registry import build_registered
+
+    out = tmp_path_factory.getbasetemp() / "bearing_fmu"
+    path = out / "FloatingRingBearing.fmu"
+    if not path.is_file():
+        assert build_registered("bearing", out) == path
+    return str(path)
+
+
 class Inst:
     """An FMU instance through fmpy's FMU2Slave, with a capturing logger.
 

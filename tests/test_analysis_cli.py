@@ -121,3 +121,16 @@ def test_cli_bad_input_is_a_clear_error(tmp_path, capsys):
     assert main(["analyze", str(out)]) == 0
     captured = capsys.readouterr()
     assert "[interrupted]" in captured.out and "run status is interrupted" in captured.err
+
+
+def test_campbell_of_a_real_run_has_the_floating_ring_bearings(fast_run):
+    """api / report / analyze --plots: the Campbell diagram of the run's system with its floating
+    ring bearings linearized at each speed, the run's measured whirl on it (not the rotor file's
+    linear bearings, which the fallback would say in its title)."""
+    from orchestrator import api
+
+    fig = api.load(fast_run).campbell()
+    ax = fig.axes[0]
+    assert "floating ring bearings, linearized" in ax.get_title()
+    labels = [ln.get_label() for ln in ax.lines]
+    assert "1x" in labels and any(lb.startswith("measured: Sub2") for lb in labels), labels

@@ -27,13 +27,12 @@ fmpy = pytest.importorskip("fmpy")
 from hypothesis import example, HealthCheck, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
-from fmu_helpers import CLEAN_PRELUDE, Inst, run_clean  # noqa: E402
+from fmu_helpers import CLEAN_PRELUDE, Inst, built_bearing_fmu, run_clean  # noqa: E402
 
 from fmu_bearing import fmu_interface  # noqa: E402
 from orchestrator.fmi.slave_support import as_variables  # noqa: E402
 from fmu_bearing.bearing_core import OUTPUT_NAMES, BearingError, FloatingRingBearingCore  # noqa: E402
 from fmu_bearing.bearing_params import OUTPUTS, PARAMETER_DEFAULTS as P0, SHAFT_OUTPUTS  # noqa: E402
-from orchestrator.fmi import build_registered  # noqa: E402
 
 H = 1e-5
 W = 16000.0  # rad/s, about 153 000 rpm
@@ -52,11 +51,7 @@ FMI2_DISCARD, FMI2_ERROR = 2, 3
 
 @pytest.fixture(scope="module")
 def bearing_fmu(tmp_path_factory, fmu_cache_env):
-    out = tmp_path_factory.getbasetemp() / "bearing_fmu"
-    path = out / "FloatingRingBearing.fmu"
-    if not path.is_file():
-        assert build_registered("bearing", out) == path
-    return str(path)
+    return built_bearing_fmu(tmp_path_factory)
 
 
 @pytest.fixture(scope="module")

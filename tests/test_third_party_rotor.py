@@ -18,22 +18,18 @@ from the issue: 2 % at 20 and 50 us, 1 % at 10 us; measured (2026-12-17, 0.05 s 
 """
 from __future__ import annotations
 
-import json
 import math
-import os
 import subprocess
 import sys
-import textwrap
 from pathlib import Path
 
 import fmpy
 import numpy as np
 import pytest
 
-from fmu_helpers import Inst
+from fmu_helpers import Inst, built_bearing_fmu
 from orchestrator.cosim.results import load_results
 from orchestrator.cosim.system_file import load_system_text
-from orchestrator.fmi.registry import build_registered
 from orchestrator.reference.monolithic import run_reference
 
 sys.path.insert(0, str(Path(__file__).parent / "independent_rotor"))
@@ -61,11 +57,7 @@ MASTERS = {
 
 @pytest.fixture(scope="module")
 def bearing_fmu(tmp_path_factory, fmu_cache_env):
-    out = tmp_path_factory.getbasetemp() / "bearing_fmu"
-    path = out / "FloatingRingBearing.fmu"
-    if not path.is_file():
-        assert build_registered("bearing", out) == path
-    return str(path)
+    return built_bearing_fmu(tmp_path_factory)
 
 
 @pytest.fixture(scope="module")
@@ -165,78 +157,24 @@ def test_plain_jacobi_at_constant_1500_hz(bearing_fmu, rotor_fmu, reference_1500
     assert np.ptp(reference_1500["rotor.disk_centre.x"]) > 10e-6  # a 1x orbit of microns
 
 
-LIBCOSIM_RUNNER = textwrap.dedent(r"""
-    import json, os, sys
-    import numpy as np
-    from libcosimpy.CosimExecution import CosimExecution
-    from libcosimpy.CosimSlave import CosimLocalSlave
-    from libcosimpy.CosimObserver import CosimObserver
-    from libcosimpy.CosimEnums import CosimVariableType
-    from libcosimpy.CosimLogging import log_output_level, CosimLogLevel
-    from libcosimpy._internal import get_last_error_message
-
-    spec = json.load(open(sys.argv[1]))
-    log_output_level(CosimLogLevel.ERROR)
-    n, h_ns = spec["n"], spec["h_ns"]
-    ex = CosimExecution.from_step_size(step_size=h_ns)
-    keep = []
-    for name, path in spec["fmus"].items():
-        slave = CosimLocalSlave(fmu_path=path, instance_name=name)
-        keep.append(slave)
-        if ex.add_local_slave(slave) < 0:
-            raise SystemExit(f"add_local_slave {name}: {get_last_error_message()}")
-    idx = {i.name.decode(): i.index for i in ex.slave_infos()}
-    ref = {c: {v.name.decode(): (v.reference, v.type) for v in ex.slave_variables(i)} for c, i in idx.items()}
-    setters = {0: ex.real_initial_value, 1: ex.integer_initial_value, 2: ex.string_initial_value,
-               3: ex.boolean_initial_value}  # libcosimpy's CosimVariableType: REAL, INTEGER, STRING, BOOLEAN
-    for c, params in spec["parameters"].items():
-        for k, v in params.items():
-            r, t = ref[c][k]
-            if not setters[t](idx[c], r, v):
-                raise SystemExit(f"initial value {c}.{k}: {get_last_error_message()}")
-    for sc, sv, dc, dv in spec["connections"]:
-        if ex.connect_real_variables(idx[sc], ref[sc][sv][0], idx[dc], ref[dc][dv][0]) != 0:
-            raise SystemExit(f"connect {sc}.{sv} -> {dc}.{dv}: {get_last_error_message()}")
-    obs = CosimObserver.create_time_series(buffer_size=n + 10)
-    ex.add_observer(obs)
-    for c, v in spec["signals"]:
-        obs.start_time_series(idx[c], ref[c][v][0], CosimVariableType.REAL)
-    if not ex.simulate_until(target_time=n * h_ns):
-        raise SystemExit(f"simulate_until failed: {get_last_error_message()}")
-    out = {}
-    for c, v in spec["signals"]:
-        tp, steps, vals = obs.time_series_real_samples(idx[c], ref[c][v][0], from_step=0, sample_count=n + 5)
-        out[f"{c}.{v}"] = np.array(vals)
-        out["time"] = np.array(tp) * 1e-9
-    np.savez(spec["out"], **out)
-    sys.stdout.flush()
-    os._exit(0)
-""")
 
 
 @pytest.mark.parametrize("h", [2e-5, 5e-5])
 def test_libcosim_runup_matches_the_reference(bearing_fmu, rotor_fmu, reference_runup, tmp_path, h):
     pytest.importorskip("libcosimpy")
+    from libcosim_runner import run_libcosim
     n = int(round(T_RUNUP / h))
     connections = []
     for b in ("left", "right"):
         connections += [["rotor", f"disc.{q}", b, f"shaft.{q}"] for q in ("x", "y", "vx", "vy")]
         connections += [["rotor", "omega", b, "journal.omega"], [b, "shaft.Fx", "rotor", f"{b}.Fx"],
                         [b, "shaft.Fy", "rotor", f"{b}.Fy"]]
-    spec = {"n": n, "h_ns": int(round(h * 1e9)), "out": str(tmp_path / "lc.npz"),
+    spec = {"mode": "api", "n": n, "h_ns": int(round(h * 1e9)), "out": str(tmp_path / "lc.npz"),
             "fmus": {"rotor": rotor_fmu, "left": bearing_fmu, "right": bearing_fmu},
             "parameters": {"left": BEARING, "right": BEARING},  # libcosim is a Jacobi master
             "connections": connections,
-            "signals": [["rotor", "disc.x"], ["rotor", "disc.y"], ["left", "shaft.journal_x"],
-                        ["left", "shaft.journal_y"]]}
-    (tmp_path / "spec.json").write_text(json.dumps(spec))
-    (tmp_path / "runner.py").write_text(LIBCOSIM_RUNNER)
-    p = subprocess.run([sys.executable, str(tmp_path / "runner.py"), str(tmp_path / "spec.json")],
-                       capture_output=True, text=True, timeout=600, env=dict(os.environ))
-    if p.returncode != 0 and "cannot load" in p.stderr:
-        pytest.skip("libcosimpy cannot load its native library")
-    assert p.returncode == 0, (p.stdout + p.stderr)[-3000:]
-    lc = np.load(spec["out"])
+            "signals": ["rotor.disc.x", "rotor.disc.y", "left.shaft.journal_x", "left.shaft.journal_y"]}
+    lc = run_libcosim(tmp_path, spec)
     rows = np.column_stack([lc["time"], lc["rotor.disc.x"], lc["rotor.disc.y"], lc["left.shaft.journal_x"],
                             lc["left.shaft.journal_y"]])
     # libcosim's series: row k at t = k h (row 0 after initialization), as the plain master's
