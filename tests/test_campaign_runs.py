@@ -176,7 +176,15 @@ def test_ctrl_c_of_a_study_prints_no_traceback_and_the_table_lists_finished_runs
     assert proc.poll() is None, proc.communicate()
     time.sleep(0.5)
     os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C at the terminal does: the whole process group
-    stdout, stderr = proc.communicate(timeout=180)
+    # Seen once in a fresh-clone CI run (2026-12-17): the study ran all 8 runs to the end after the
+    # SIGINT, as if it had come while the study ignored SIGINT (it does so while it starts the
+    # cluster); a user then presses Ctrl-C again: so does the test, once, if the study still runs
+    # 15 s later (a shutdown takes a few seconds and ignores a second Ctrl-C itself).
+    try:
+        stdout, stderr = proc.communicate(timeout=15)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGINT)
+        stdout, stderr = proc.communicate(timeout=180)
     assert proc.returncode == 130, (stdout, stderr)
     assert "Traceback" not in stderr and "CancelledError" not in stderr and "CommClosedError" not in stderr, stderr
     assert "frb-cosim study: interrupted" in stderr
