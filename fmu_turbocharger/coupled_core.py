@@ -12,6 +12,11 @@ master (orchestrator/cosim/algorithms.py ``gauss_seidel_step``) at the system's 
 2. every bearing steps t -> t + h with the journal motion and speed at the step end
    (``inputs_at = "step_end"``) and the housing motion at the step end.
 
+With ``speed_source = "torque"`` the rotor's torque balance takes, over each step, the turbine
+and compressor torques of :func:`.speed_sources.substep_torques` and each station's bearing
+``journal.torque`` of the step start (the master's ``station_torque`` wiring: the rotor steps
+first).
+
 A host step of H (from h up to 1 ms) is taken as sub-steps of h on the grid of the last host
 step that was not a multiple of h, then one shorter sub-step with the remainder, if any.
 
@@ -122,7 +127,8 @@ class TurbochargerCore:
         self.rotor = rc.RotorCore(definition, n_modes=None if n_modes == 0 else n_modes,
                                   speed_source=self.speed.rotor_speed_source,
                                   unbalance_scale=float(p["unbalance_scale"]), profile=profile,
-                                  max_substep=float(p["max_substep"]))
+                                  max_substep=float(p["max_substep"]),
+                                  start_speed=float(p["speed.start_speed"]))
         self.station_names = list(self.rotor.station_names)
         self.probe_names = list(self.rotor.probe_names)
         nst = len(self.station_names)
@@ -137,6 +143,10 @@ class TurbochargerCore:
         self._out_idx = np.array([names.index(n) for n in BEARING_OUTPUTS], dtype=np.intp)
         self._flag_idx = np.array([names.index(n) for n in BEARING_FLAGS], dtype=np.intp)
         self._hf_idx = np.array([names.index("housing.Fx"), names.index("housing.Fy")], dtype=np.intp)
+        self._tq_idx = names.index("journal.torque")
+        self.torque_mode = self.speed.rotor_speed_source == "torque"
+        self._tb = np.zeros(nst)      # the bearings' torques on the journals, per station
+        self._T_prev = None           # (turbine, compressor) torque inputs of the last host step end
         self.bearings = []
         for b in system["bearings"]:
             x = _Bearing()
@@ -179,6 +189,8 @@ class TurbochargerCore:
         self.oil_T = float(oil_T)
         # the speed input's value at the start (None: not given; the first host step holds it)
         self._w_prev = float(speed_values[0]) if self.speed.inputs and len(speed_values) else None
+        self._T_prev = (float(speed_values[0]), float(speed_values[1])) \
+            if self.torque_mode and len(speed_values) else None
         if housing is not None:
             self._h_now[:] = housing
         self._h_prev[:] = self._h_now
@@ -189,6 +201,9 @@ class TurbochargerCore:
             x.core.reset(t0, x.journal, x.housing, self.oil_T if x.vogel else None)
             self._collect(x)
         self._hf_mean[:] = [x.core._outputs[self._hf_idx] for x in self.bearings] if self.bearings else 0.0
+        if self.torque_mode:
+            tt, tc = self._T_prev if self._T_prev is not None else (0.0, 0.0)
+            self._set_torques(tt, tc)
         self.time = self._base = float(t0)
         self._k = 0
         self._hist_t[0] = t0
@@ -209,10 +224,22 @@ class TurbochargerCore:
         if not self.linear_implicit:
             self._ru[x.lin] = 0.0
 
+    def _set_torques(self, turbine: float, compressor: float) -> None:
+        """The rotor's torques for the next step: the given drive and load torques and each
+        station's bearing journal.torque now (the step start)."""
+        tb = self._tb
+        tb[:] = 0.0
+        for x in self.bearings:
+            tb[x.si] += x.core._outputs[self._tq_idx]
+        self.rotor.set_torques(turbine, compressor, tb)
+
     # ------------------------------------------------------------------ stepping
-    def system_step(self, t: float, h: float, omega_in=None) -> None:
+    def system_step(self, t: float, h: float, omega_in=None, torques=None) -> None:
         """One macro step t -> t + h of the master's Gauss-Seidel coupling (module docstring);
-        the bearings' housing inputs are their ``housing`` arrays (the state at t + h)."""
+        the bearings' housing inputs are their ``housing`` arrays (the state at t + h);
+        ``torques``: (turbine, compressor) [N m] held over the step (``torque`` source)."""
+        if torques is not None:
+            self._set_torques(torques[0], torques[1])
         p = self.order
         u = extrapolate(self._hist_t, self._hist_y, self._hist_n, t + 0.5 * h, p) \
             if p and self._hist_n > 1 else self._ru
@@ -267,6 +294,7 @@ class TurbochargerCore:
         H_eff = subs[-1][0] + subs[-1][1] - t
         fr = [(s + dt - t) / H_eff for s, dt, _g in subs]
         speeds = speed_sources.substep_speeds(self.speed, speed_values, self._w_prev, len(subs), fr)
+        torques = speed_sources.substep_torques(self.speed, speed_values, self._T_prev, fr)
         nb = self.n_bearings
         acc = np.zeros((nb, 2))
         f = np.zeros((nb, 2))
@@ -278,11 +306,11 @@ class TurbochargerCore:
             f[i] = x.core._outputs[hf]
             if still:
                 x.housing[:] = h_now[i]
-        for (s, dt, on_grid), w in zip(subs, speeds):
+        for (s, dt, on_grid), w, tq in zip(subs, speeds, torques):
             if not still:
                 for i, x in enumerate(bearings):
                     housing_state(mode, h_prev[i], h_now[i], s + dt - t, H_eff, x.housing)
-            self.system_step(s, dt, w)
+            self.system_step(s, dt, w, tq)
             acc += 0.5 * dt * f
             for i, x in enumerate(bearings):
                 f[i] = x.core._outputs[hf]
@@ -295,6 +323,8 @@ class TurbochargerCore:
         self.time = last[0] + last[1] if not last[2] else self._base + self._k * self.h
         self._hf_mean[:] = acc / H_eff
         self._w_prev = self.omega
+        if self.torque_mode:
+            self._T_prev = (float(speed_values[0]), float(speed_values[1]))
 
     # ------------------------------------------------------------------ outputs
     @property
@@ -304,6 +334,11 @@ class TurbochargerCore:
     @property
     def phi(self) -> float:
         return float(self.rotor.phi)
+
+    def friction_outputs(self) -> tuple:
+        """(bearing_friction.torque [N m], bearing_friction.power [W]) of the last step: minus the
+        sum of the bearing torques the rotor used, and that times omega (``torque`` source)."""
+        return self.rotor.bearing_friction_torque(), self.rotor.bearing_friction_power()
 
     def probe_displacements(self) -> np.ndarray:
         """(n_probe, 2) x, y [m] after the last step."""
@@ -333,7 +368,8 @@ class TurbochargerCore:
                 "rout": self._rout.copy(), "ru": self._ru.copy(), "hist_t": self._hist_t.copy(),
                 "hist_y": self._hist_y.copy(), "hist_n": self._hist_n, "h_prev": self._h_prev.copy(),
                 "h_now": self._h_now.copy(), "hf_mean": self._hf_mean.copy(), "time": self.time,
-                "base": self._base, "k": self._k, "oil_T": self.oil_T, "w_prev": self._w_prev}
+                "base": self._base, "k": self._k, "oil_T": self.oil_T, "w_prev": self._w_prev,
+                "T_prev": self._T_prev, "tb": self._tb.copy()}
 
     def set_state(self, s: dict) -> None:
         rc = importlib.import_module(type(self.rotor).__module__)
@@ -346,4 +382,7 @@ class TurbochargerCore:
         self._h_prev[:], self._h_now[:], self._hf_mean[:] = s["h_prev"], s["h_now"], s["hf_mean"]
         self.time, self._base, self._k, self.oil_T = float(s["time"]), float(s["base"]), int(s["k"]), float(s["oil_T"])
         self._w_prev = s["w_prev"]
+        self._T_prev = tuple(s["T_prev"]) if s.get("T_prev") is not None else None
+        if "tb" in s:
+            self._tb[:] = s["tb"]
 

@@ -16,6 +16,13 @@ MODEL_IDENTIFIER = "Turbocharger"
 SLAVE_ADAPTER = "fmu_slave:TurbochargerSlave"
 #: largest host step [s] (issue 15: an engine co-simulation steps at 0.1 to 1 ms)
 MAX_HOST_STEP = 1.0e-3
+#: outputs of the torque balance (speed_source = "torque"), after the probes: (name, unit, description)
+FRICTION_OUTPUTS = (
+    ("bearing_friction.torque", "N.m", "braking torque of all bearings on the shaft in the last sub-step: "
+                                       "-sum of the bearings' journal.torque at its start"),
+    ("bearing_friction.power", "W", "bearing friction power, bearing_friction.torque * omega, at the end "
+                                    "of the host step"),
+)
 
 
 def _variable(name, causality, variability, type_, unit, start, description, display_unit=None) -> dict:
@@ -57,6 +64,9 @@ def variables(system: dict, bearing_specs: dict, starts: dict | None = None) -> 
             n = f"{p}.{q}"
             out.append(V(n, "output", "continuous", "Real", "m", float(starts.get(n, 0.0)),
                          f"probe {p}: rotor displacement {q} at the end of the host step", "um"))
+    if src.rotor_speed_source == "torque":
+        for n, unit, desc in FRICTION_OUTPUTS:
+            out.append(V(n, "output", "continuous", "Real", unit, float(starts.get(n, 0.0)), desc))
     for b in system["bearings"]:
         B = b["component"]
         for q in coupled_core.BEARING_OUTPUTS:
@@ -108,6 +118,12 @@ step and the velocity held; <code>"step_end"</code> (a Gauss-Seidel host that st
 the state at <i>t</i> + <i>H</i>, cubic Hermite from the previous sample.</li>
 <li><code>omega_in</code> (systems whose rotor has <code>speed_source = "input"</code>): the shaft speed at the
 end of the host step, linear in time over the sub-steps from the speed at the step start.</li>
+<li><code>turbine.torque</code>, <code>compressor.torque</code> [N m] (systems whose rotor has
+<code>speed_source = "torque"</code>: the speed from the torque balance J_p d&Omega;/dt = T_turbine -
+T_compressor + &Sigma; journal.torque, starting at the rotor's <code>speed.start_speed</code>): the drive
+torque and the compressor's load torque (positive braking) at the end of the host step, linear in time
+over the sub-steps from their values at the step start; outputs <code>bearing_friction.torque</code>
+(positive braking) and <code>bearing_friction.power</code>.</li>
 <li><code>oil.T</code>: oil temperature for bearings with <code>viscosity_model = "vogel"</code>.</li>
 </ul>
 <p>A non-finite input is rejected (logged error naming the variable; the next fmi2DoStep returns
@@ -126,6 +142,8 @@ def initial_outputs(system: dict, rotor_path, rotor_pkg, bearing_pkg) -> dict:
     core = coupled_core.TurbochargerCore(system, rotor_path, rotor_pkg, bearing_pkg)
     core.reset(float(system["start_time"]), (), None, 373.15)
     starts = {"omega": core.omega, "phi": core.phi}
+    if core.torque_mode:
+        starts["bearing_friction.torque"], starts["bearing_friction.power"] = core.friction_outputs()
     for p, xy in zip(core.probe_names, core.probe_displacements()):
         starts[f"{p}.x"], starts[f"{p}.y"] = float(xy[0]), float(xy[1])
     names = coupled_core.BEARING_OUTPUTS + coupled_core.MEAN_OUTPUTS

@@ -66,7 +66,9 @@ class TurbochargerSlave:
 
     def _write_outputs(self):
         c = self.core
-        out = np.concatenate(((c.omega, c.phi), c.probe_displacements().ravel(), c.bearing_outputs().ravel()))
+        friction = c.friction_outputs() if c.torque_mode else ()
+        out = np.concatenate(((c.omega, c.phi), c.probe_displacements().ravel(), friction,
+                              c.bearing_outputs().ravel()))
         if not math.isfinite(out.dot(out)):
             raise self.FmuError("the turbocharger state became non-finite; outputs keep their last values")
         self.values[self._out0:self._out1] = out.tolist()

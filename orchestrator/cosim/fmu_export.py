@@ -19,7 +19,7 @@ from orchestrator.cosim.plan import coupling_parameters
 from orchestrator.cosim.system_file import SystemDefinition
 
 DEFAULT_FMU_NAME = "Turbocharger.fmu"
-_AUTOMATIC = ("station", "station_force", "linearization")
+_AUTOMATIC = ("station", "station_force", "linearization", "station_torque")
 
 
 def _rotor_parameters(name: str, given: dict, rotor_file: Path) -> dict:
