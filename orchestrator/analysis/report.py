@@ -15,6 +15,8 @@ import json
 import os
 from pathlib import Path
 
+import numpy as np
+
 from orchestrator.cosim.results import results_path
 
 _CSS = """
@@ -98,6 +100,77 @@ def _info_table(result, info, run) -> str:
                                for k, v in items) + "</table>"
 
 
+def speed_ripple(t, w):
+    """(mean [rad/s], amplitude [rad/s], frequency [Hz]) of the strongest line of the speed after
+    removing a quadratic trend (Hann-windowed spectrum, zero-padded 8x); amplitude/frequency None
+    for fewer than 16 rows."""
+    t, w = np.asarray(t, float), np.asarray(w, float)
+    if t.size < 16 or not np.ptp(t) > 0:
+        return float(np.mean(w)), None, None
+    u = (t - t[0]) / np.ptp(t)
+    r = w - np.polyval(np.polyfit(u, w, 2), u)
+    win = np.hanning(t.size)
+    n = 8 * t.size
+    spec = np.abs(np.fft.rfft(r * win, n)) * 2.0 / win.sum()
+    f = np.fft.rfftfreq(n, np.median(np.diff(t)))
+    i = int(np.argmax(spec[1:]) + 1)
+    fi = float(f[i])
+    if 1 <= i < spec.size - 1 and spec[i - 1] > 0 and spec[i + 1] > 0:  # parabola through the log spectrum
+        lm, l0, lp = np.log(spec[i - 1:i + 2])
+        den = lm - 2 * l0 + lp
+        if den < 0:
+            fi += 0.5 * (lm - lp) / den * (f[1] - f[0])
+    return float(np.mean(w)), line_amplitude(t, w, fi), fi
+
+
+def line_amplitude(t, y, f) -> float:
+    """Amplitude of the f [Hz] line of y (least squares with a quadratic trend)."""
+    t = np.asarray(t, float)
+    u = (t - t[0]) / max(np.ptp(t), 1e-300)
+    M = np.column_stack([np.ones_like(u), u, u * u, np.sin(2 * np.pi * f * t), np.cos(2 * np.pi * f * t)])
+    c, *_ = np.linalg.lstsq(M, np.asarray(y, float), rcond=None)
+    return float(np.hypot(c[3], c[4]))
+
+
+def _speed_table(run) -> str:
+    """Speed, its ripple, the bearing friction power, and the response to a housing excitation
+    (recorded ``*.housing.x/y`` channels): engine couplings (docs/engine_coupling.md)."""
+    res, names = run.results, set(run.results.dtype.names)
+    t = run.t
+    mean, amp, freq = speed_ripple(t, run.omega)
+    rows = [("shaft speed mean", f"{mean:.6g} rad/s ({mean * 30.0 / np.pi:.6g} rpm)")]
+    if amp is not None:
+        rows.append(("speed ripple (strongest line, trend removed)", f"{amp:.4g} rad/s at {freq:.4g} Hz"))
+    for ch in sorted(n for n in names if n.endswith("bearing_friction.power")):
+        v = np.asarray(res[ch][1:], float)
+        if v.size:
+            rows.append((f"{ch} mean / min / max", f"{v.mean():.4g} / {v.min():.4g} / {v.max():.4g} W"))
+    housing = [n for n in sorted(names) if n.endswith((".housing.x", ".housing.y"))
+               and np.ptp(np.asarray(res[n], float)) > 0]
+    dt = float(np.median(np.diff(t))) if t.size > 1 else 0.0
+    notes = []
+    if housing and t.size >= 16:
+        _m, a_h, f_h = speed_ripple(t, res[housing[0]])
+        if f_h:
+            a_h = max(line_amplitude(t, res[n], f_h) for n in housing)
+            rows.append(("housing excitation", f"{a_h * 1e6:.4g} um at {f_h:.4g} Hz ({', '.join(housing)})"))
+            rotor = run.speed_channel.rsplit(".", 1)[0] + "."
+            pts = sorted(n[:-2] for n in names if n.startswith(rotor) and n.endswith(".x") and f"{n[:-2]}.y" in names
+                         and not any(k in n for k in (".housing.", ".ring.", ".mount.")))
+            for pt in pts:
+                ax, ay = (line_amplitude(t, res[f"{pt}.{c}"], f_h) for c in "xy")
+                rows.append((f"{pt} response at {f_h:.4g} Hz (x, y)",
+                             f"{ax * 1e6:.4g}, {ay * 1e6:.4g} um ({max(ax, ay) / a_h:.3g} x the housing)"))
+    if dt > 0 and mean / (2 * np.pi) > 0.25 / dt:
+        notes.append(f"rows every {dt * 1e6:.4g} us sample the shaft speed {mean / (2 * np.pi):.4g} Hz fewer than "
+                     f"4 times a revolution: the orbit spectra, the classification of the sub-synchronous "
+                     f"response and the whirl amplitudes below are aliased; record a run at an output_interval "
+                     f"of at most {0.25 / (mean / (2 * np.pi)) * 1e6:.3g} us for them (docs/engine_coupling.md)")
+    return ("<table>" + "".join(f"<tr><th class='l'>{_e(k)}</th><td class='l'>{_e(v)}</td></tr>"
+                                for k, v in rows) + "</table>"
+            + "".join(f"<p class='note'>note: {_e(n)}</p>" for n in notes))
+
+
 def _figure_html(png: Path, html_dir: Path, caption: str) -> str:
     data = base64.b64encode(png.read_bytes()).decode("ascii")
     pdf = png.with_suffix(".pdf")
@@ -126,6 +199,7 @@ def build_html(result, info, run, notes, pngs, html_dir) -> str:
 0.5 (&omega;<sub>J</sub> + &omega;<sub>R</sub>); Sub3 outer-film whirl near 0.5 &omega;<sub>R</sub>;
 Total Instability: inner and outer whirl at one frequency with eccentricities near 1, [Schweizer] &sect;3).</p>
 <h2>Run</h2>{_info_table(result, info, run)}{note_html}
+<h2>Speed and friction</h2>{_speed_table(run)}
 <h2>Classification of the run-up</h2>{_ranges_table(result)}
 <h2>Responses</h2><div class="cols">{_responses_table(result["responses"])}</div>
 <h2>Figures</h2>{''.join(figs) or '<p>no figures</p>'}
