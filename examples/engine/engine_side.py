@@ -14,6 +14,8 @@ a four-stroke four-cylinder engine at a constant crank speed n [rpm]:
 
       T_c = k_c Omega^2
 
+  (at the start time, before a host has given a speed, Omega = ``compressor.omega_start``);
+
 * engine-block vibration at the 2nd engine order (the free mass forces of an inline four act
   at the 2nd order, vertically): both bearing housings move rigidly with the block,
 
@@ -58,6 +60,9 @@ PARAMETERS = (
     ("turbine.pulsation", "1", 0.3,
      "relative amplitude a of the exhaust pulsation of the turbine torque at the 2nd engine order"),
     ("compressor.k", "N.m.s2", 1e-10, "compressor load law T_c = k_c Omega^2"),
+    ("compressor.omega_start", "rad/s", 0.0,
+     "turbocharger speed of the compressor law at the start time (a host may exit this FMU's "
+     "initialization before it knows the speed: set the turbocharger's start speed)"),
     ("housing.amplitude", "m", 2e-6, "amplitude A of the engine-block vibration at the 2nd engine order"),
     ("housing.direction", "rad", math.pi / 2,
      "direction beta of the block vibration from the x axis (pi/2: vertical, y)"),
@@ -145,18 +150,20 @@ class EngineSideFmu(Fmi2Slave):
             return f"engine.speed = {p['engine.speed']} rpm must be >= 0"
         if p["housing.amplitude"] < 0.0:
             return f"housing.amplitude = {p['housing.amplitude']} m must be >= 0"
+        if p["compressor.omega_start"] < 0.0:
+            return f"compressor.omega_start = {p['compressor.omega_start']} rad/s must be >= 0"
         if p["compressor.k"] < 0.0:
             return f"compressor.k = {p['compressor.k']} N.m.s2 must be >= 0"
         return ""
 
-    def _evaluate(self, t):
+    def _evaluate(self, t, omega=None):
         p = self.v
         f2 = 2.0 * p["engine.speed"] / 60.0
         w = 2.0 * math.pi * f2
         s, c = math.sin(w * t), math.cos(w * t)
         p["engine.order2_frequency"] = f2
         p["turbine.torque"] = p["turbine.torque_mean"] * (1.0 + p["turbine.pulsation"] * s)
-        p["compressor.torque"] = p["compressor.k"] * p["tc.omega"] ** 2
+        p["compressor.torque"] = p["compressor.k"] * (p["tc.omega"] if omega is None else omega) ** 2
         a, beta = p["housing.amplitude"], p["housing.direction"]
         ax, ay = a * math.cos(beta), a * math.sin(beta)
         fx = fy = 0.0
@@ -172,7 +179,8 @@ class EngineSideFmu(Fmi2Slave):
         if self.error:
             self.log(self.error, Fmi2Status.error)
             return
-        self._evaluate(self.t0)
+        # an input still 0 at initialization has not been given: the law takes the start speed
+        self._evaluate(self.t0, self.v["tc.omega"] or self.v["compressor.omega_start"])
 
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
         self.t0 = float(start_time or 0.0)
