@@ -148,3 +148,28 @@ def test_turbocharger_fmu_equals_run_in_torque_mode(example, tmp_path_factory):
     den = sum(np.sum(ref[f"rotor.compressor_nose.{c}"][k] ** 2) for c in "xy")
     assert np.sqrt(num / den) < 1e-3
     assert np.max(np.abs(r["omega"] - ref["rotor.omega"][k])) < 1e-6 * 10000.0
+
+
+def _log(messages):
+    return lambda *a: messages.append(a[-1].decode() if isinstance(a[-1], bytes) else str(a[-1]))
+
+
+def test_engine_fmu_bad_parameter_is_an_error_status(example):
+    """A negative crank speed: the FMU logs the reason and the step fails (fmpy stops the run
+    at the first failed step), no crash."""
+    logged = []
+    r = fmpy.simulate_fmu(str(example / "build" / "EngineSideFmu.fmu"), stop_time=0.01, output_interval=1e-3,
+                          start_values={"engine.speed": -100.0}, logger=_log(logged), debug_logging=True)
+    assert r["time"][-1] < 1e-3
+    assert any("engine.speed = -100.0 rpm must be >= 0" in m for m in logged), logged
+
+
+def test_turbocharger_fmu_nonfinite_torque_is_an_error_status(example):
+    signals = np.array([(0.0, 0.02), (0.5e-3, 0.02), (0.6e-3, np.nan), (2e-3, np.nan)],
+                       dtype=[("time", float), ("turbine.torque", float)])
+    logged = []
+    r = fmpy.simulate_fmu(str(example / "build" / "Turbocharger.fmu"), stop_time=2e-3, output_interval=1e-4,
+                          input=signals, logger=_log(logged), debug_logging=True)
+    assert r["time"][-1] < 1e-3
+    assert np.all(np.isfinite(r["omega"]))
+    assert any("turbine.torque" in m for m in logged), logged[-5:]
