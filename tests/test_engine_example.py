@@ -84,7 +84,7 @@ def test_multirate_speed_ripple_at_second_order(run_a):
     c, *_ = np.linalg.lstsq(M, w, rcond=None)
     amp = np.hypot(c[3], c[4])
     closed = 0.02 * 0.3 / (J_P * 2 * np.pi * f2)   # 2.02 rad/s
-    assert amp == pytest.approx(closed, rel=0.03)  # measured 2.017
+    assert amp == pytest.approx(closed, rel=0.03)  # measured 2.002 (20 ms)
     # and it is the dominant line of the detrended speed: what is left after the fit is small
     resid = w - M @ c
     assert np.std(resid) < 0.1 * amp
