@@ -144,7 +144,7 @@ STUDY = """
 title = "interrupted study"
 responses = ["eps_max"]
 [simulation]
-stop_time = 0.002
+stop_time = 0.02
 [parameters."compressor_bearing.inner.C"]
 levels = [7e-6, 7.4e-6, 7.8e-6, 8.2e-6, 8.6e-6, 9e-6, 9.4e-6, 9.8e-6]
 [sampling]
@@ -159,6 +159,9 @@ def test_ctrl_c_of_a_study_prints_no_traceback_and_the_table_lists_finished_runs
     study = tmp_path / "study.toml"
     study.write_text(STUDY)
     out = tmp_path / "out"
+    # Runs of 20 ms (2000 steps): on a cold kernel cache (a fresh CI clone) the runs of 2 ms all
+    # finished within a second of the first one, after the shared compile, so the Ctrl-C came while
+    # the study was already writing its table (where it ignores SIGINT on purpose) and it exited 0.
     # warm the build cache in this process so the study process starts its runs at once
     from orchestrator.cosim.master import resolve_fmu_paths
     from orchestrator.study.study_file import load_study_file
@@ -176,15 +179,7 @@ def test_ctrl_c_of_a_study_prints_no_traceback_and_the_table_lists_finished_runs
     assert proc.poll() is None, proc.communicate()
     time.sleep(0.5)
     os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C at the terminal does: the whole process group
-    # Seen once in a fresh-clone CI run (2026-12-17): the study ran all 8 runs to the end after the
-    # SIGINT, as if it had come while the study ignored SIGINT (it does so while it starts the
-    # cluster); a user then presses Ctrl-C again: so does the test, once, if the study still runs
-    # 15 s later (a shutdown takes a few seconds and ignores a second Ctrl-C itself).
-    try:
-        stdout, stderr = proc.communicate(timeout=15)
-    except subprocess.TimeoutExpired:
-        os.killpg(proc.pid, signal.SIGINT)
-        stdout, stderr = proc.communicate(timeout=180)
+    stdout, stderr = proc.communicate(timeout=180)
     assert proc.returncode == 130, (stdout, stderr)
     assert "Traceback" not in stderr and "CancelledError" not in stderr and "CommClosedError" not in stderr, stderr
     assert "frb-cosim study: interrupted" in stderr
