@@ -152,6 +152,15 @@ method = "full_factorial"
 """
 
 
+def _terminal_sigint():
+    """In the study's process before exec: SIGINT unblocked and at its default, as a shell starts a
+    command. In the whole suite (fresh-clone CI, 2026-12-17) the study ran to its end after the
+    Ctrl-C while alone the test passed: the pytest process's signal state, which a child inherits
+    (an ignored or blocked SIGINT survives exec), is not a terminal's."""
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 @pytest.mark.slow
 def test_ctrl_c_of_a_study_prints_no_traceback_and_the_table_lists_finished_runs(env, tmp_path):
     import pandas as pd
@@ -170,7 +179,8 @@ def test_ctrl_c_of_a_study_prints_no_traceback_and_the_table_lists_finished_runs
     proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli.main", "study", str(study), "--workers", "2",
                              "--out", str(out), "--no-progress", "--no-analysis"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path,
-                            env=dict(os.environ, **env), start_new_session=True)
+                            env=dict(os.environ, **env), start_new_session=True,
+                            preexec_fn=_terminal_sigint)
     t0 = time.monotonic()
     while time.monotonic() - t0 < 300 and not glob.glob(str(out / "runs" / "*" / "run.json")):
         if proc.poll() is not None:
